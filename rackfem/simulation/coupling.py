@@ -602,8 +602,7 @@ class TrainTrackCoupling:
         fl = self.flex
         if fl is not None:
             kernels.flex_contact(q, qd, fl.ode2_index, fl.phi_contact, fl.creep_rates_active, self._kin)
-        # the wheelset's own yaw rate (see evaluate_reference): remove the spin's part along the rolled axle
-        self._kin[5] -= self._kin[7] * np.repeat(b["R5"][:self.n_wheelsets, 2, 1], 2)
+        # kin[5] is the wheelset's own yaw rate (pre_contact removes the spin's part, see evaluate_reference)
         if self.excitation is not None:
             self.excitation.apply_to_contacts(self._kin, b["centre"][:, 0], t)
         if self.profile_loads is not None and self.profile_loads.curved:  # steady curve (alignment_loads, docs/model.md "Curves")

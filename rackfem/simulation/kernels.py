@@ -134,9 +134,12 @@ def pre_contact(q, qd, vidx, ref_pos, wheel_lat, r0, track_ode2, beam_dofs, poin
         kin[2, p] = ref_pos[moving[ws], 1] + q[i0 + 1] - vl8[p]
         kin[3, p] = qd[i0 + 1] - vy_rail[p]  # relative to the rail (its low-passed velocity), like kin[2]
         kin[4, p] = math.atan2(-ax, ay)
-        kin[5, p] = wz
+        spin = wx * ax + wy * ay + wz * az
+        # the wheelset's own yaw rate: the global omega_z also holds the spin's part along the rolled axle,
+        # Omega a_z, which the surface speed r Omega already carries (the numpy path's expression)
+        kin[5, p] = wz - spin * az
         kin[6, p] = qd[i0]
-        kin[7, p] = wx * ax + wy * ay + wz * az
+        kin[7, p] = spin
 
 
 @njit_cached
