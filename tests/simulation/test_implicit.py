@@ -87,9 +87,17 @@ def test_drive_line_and_rack_bars_are_refused(over, key):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="known failure: on the excited default track with the 1.2 MN/m primary, a run of the "
-                          "linearised scheme diverges in its first step ('a vehicle body moved more than 0.5 m at "
-                          "t = 0'); not yet diagnosed", strict=True)
+@pytest.mark.xfail(reason="known failure, measured cause (the first-step divergence of earlier versions no longer "
+                          "occurs): at h = 2e-4 s a 520 Hz oscillation of the wheel loads and "
+                          "lateral forces grows from about 0.1 s into contact loss (recorded mean wheel loads 26 % high "
+                          "after the run-in). It is the lateral creepage's rail-velocity lag (contact."
+                          "rail_velocity_relaxation_length_m = 0.1 m: a spring G a b C22 / L acting explicitly on the "
+                          "rail's small lateral mass, TrainTrackCoupling.relax_rail_velocity), which the linearised "
+                          "springs leave explicit; its stability limit scales with h^2: stable with L = 0.4 m at 2e-4 s "
+                          "(test below), growing with L = 0.2 m, and stable with friction 0.02. With L = 0.4 m in both "
+                          "runs the means still differ: bogie 1 (the pinion's) +1.1 to +4.5 %, bogie 2 within 0.4 %, "
+                          "the wheel-load sum +1.2 %, with twice the step-to-step scatter (not diagnosed further)",
+                   strict=True)
 def test_linearised_runs_at_twice_the_step_with_the_same_wheel_loads():
     """At h = 2e-4 s (where the staggered scheme's stage 1 did not settle) the linearised scheme runs;
     mean wheel loads within 0.5 % of the staggered scheme at 1e-4 s (the project's convergence
@@ -103,3 +111,36 @@ def test_linearised_runs_at_twice_the_step_with_the_same_wheel_loads():
     for k in range(1, 9):
         name = f"wheel_{k}_normal_force"
         assert lin[name][lin.keep].mean() == pytest.approx(ref[name][ref.keep].mean(), rel=0.005)
+
+
+
+def _wheel_load_growth(lag_length_m: float) -> np.ndarray:
+    """Growth of each wheel load's high-frequency part over a 0.35 s run of the linearised scheme at
+    h = 2e-4 s (no run-in skipped): its standard deviation around a 5 ms moving mean in the last 50 ms
+    over that in the first 50 ms."""
+    from rackfem.simulation.run import run_two_stage
+
+    sc = apply_overrides(_scenario(time_step_s=2e-4, run_in_s=0.0),
+                         {"contact": {"rail_velocity_relaxation_length_m": lag_length_m}}, "t")
+    r = run_two_stage(sc, 20.0 / 3.6, 0.35)
+    first, last = r.time < 0.05, r.time >= r.time[-1] - 0.05
+    growth = []
+    for k in range(1, 9):
+        f = r[f"wheel_{k}_normal_force"]
+        hp = f - np.convolve(f, np.ones(25) / 25, "same")
+        growth.append(hp[last][:-30].std() / hp[first][30:].std())
+    return np.array(growth)
+
+
+@pytest.mark.slow
+def test_rail_velocity_lag_drives_the_instability_at_twice_the_step():
+    """The measured cause of the known failure above. The lateral creepage's rail-velocity lag is a
+    spring ``G a b C22 / L`` acting explicitly on the rail's small lateral mass
+    (``TrainTrackCoupling.relax_rail_velocity``: L = 0.1 m is stable at 1e-4 s), so its stable length
+    scales with h^2. At h = 2e-4 s, with the default L = 0.1 m the wheel loads' high-frequency part
+    (520 Hz) grows exponentially (measured: 8.3-41 times in 0.3 s on the 8 wheels, median 16), with
+    L = 0.1 m (2e-4 / 1e-4)^2 = 0.4 m it stays at its excited level (measured: 0.77-1.49 times).
+    Thresholds between the two: a median growth above 5 for the default L, below 3 on every wheel for
+    the scaled one."""
+    assert np.median(_wheel_load_growth(0.1)) > 5.0
+    assert np.max(_wheel_load_growth(0.4)) < 3.0
