@@ -11,7 +11,8 @@
 * the marginal wall per simulated second of a whole run (wall of a 2 s run minus a 1 s run,
   after a warm-up run in the same process: numba compiled, meshes reduced), for every coupling
   scheme (and every ``solver.contact_predictor`` of the staggered one) back to back, and the fixed cost of a run (process start to the first step of stage 2,
-  measured on a fresh process after a warm-up process).
+  measured on a fresh process after a warm-up process, split into start-up and imports, build and
+  stage 1; ``rackfem bench --fixed-cost`` prints only it, for the rigid and the full flexible default).
 
 Run with ``rackfem bench`` (or ``python benchmarks/bench_track.py``). Numbers depend on the
 machine's load (printed with them); run them on a quiet machine.
@@ -259,18 +260,26 @@ def marginal_cost(wheelsets: str = "rigid", pinion: str = "rigid", speed_m_per_s
 
 
 def _fixed_cost_child(spec_json: str) -> None:
-    """Child of :func:`fixed_cost`: build, stage 1, start stage 2, print the wall-clock time (JSON)."""
+    """Child of :func:`fixed_cost`: build, stage 1, start stage 2, print the wall-clock times (JSON).
+
+    The times (``time.time()``) after the imports, after ``build_system``, after stage 1 and at the
+    first step of stage 2 (``start_running`` done) let the parent split the fixed cost.
+    """
     spec = json.loads(spec_json)
     from rackfem.simulation import run as run_mod
     from rackfem.simulation.system import build_system
 
+    t_imported = time.time()
     sc = _train_scenario(spec["wheelsets"], spec["pinion"], spec.get("extra"))
     v = spec["speed_m_per_s"]
     system = build_system(sc, v)
+    t_built = time.time()
     t1, residual, _ = run_mod.equilibrate(system, sc)
+    t_stage1 = time.time()
     system.start_running(v, t1)
-    print(json.dumps({"t_stage2": time.time(), "cpu_s": time.process_time(), "stage1_method": system.stage1_method,
-                      "residual": residual}))
+    print(json.dumps({"t_imported": t_imported, "t_built": t_built, "t_stage1": t_stage1, "t_stage2": time.time(),
+                      "cpu_s": time.process_time(), "stage1_method": system.stage1_method, "residual": residual,
+                      "stage1_simulated_s": t1}))
 
 
 def fixed_cost(wheelsets: str = "rigid", pinion: str = "rigid", speed_m_per_s: float = 30.0 / 3.6, extra: dict | None = None) -> dict:
@@ -281,7 +290,11 @@ def fixed_cost(wheelsets: str = "rigid", pinion: str = "rigid", speed_m_per_s: f
     Returns
     -------
     dict
-        ``fixed_s`` (wall), ``fixed_cpu_s`` (the child's CPU time), ``stage1_method``, ``residual``.
+        ``fixed_s`` (wall), ``fixed_cpu_s`` (the child's CPU time), ``stage1_method``, ``residual``, and
+        the wall split ``startup_s`` (interpreter start and imports: Exudyn, numba kernels from their
+        cache), ``build_s`` (:func:`~rackfem.simulation.system.build_system`: track, vehicle, excitation,
+        ``Assemble``), ``stage1_s`` (:func:`~rackfem.simulation.run.equilibrate`) and ``stage2_start_s``
+        (``start_running``), with ``stage1_simulated_s`` (the simulated time stage 1 took).
     """
     spec = json.dumps({"wheelsets": wheelsets, "pinion": pinion, "speed_m_per_s": speed_m_per_s, "extra": extra or {}})
     code = f"from rackfem.campaigns.bench import _fixed_cost_child; _fixed_cost_child({spec!r})"
@@ -294,7 +307,17 @@ def fixed_cost(wheelsets: str = "rigid", pinion: str = "rigid", speed_m_per_s: f
             raise RuntimeError(f"fixed-cost child failed: {proc.stderr.strip().splitlines()[-1:]}")
         out = json.loads(proc.stdout.strip().splitlines()[-1])
     return {"fixed_s": out["t_stage2"] - t0, "fixed_cpu_s": out["cpu_s"], "stage1_method": out["stage1_method"],
-            "residual": out["residual"]}
+            "residual": out["residual"], "startup_s": out["t_imported"] - t0, "build_s": out["t_built"] - out["t_imported"],
+            "stage1_s": out["t_stage1"] - out["t_built"], "stage2_start_s": out["t_stage2"] - out["t_stage1"],
+            "stage1_simulated_s": out["stage1_simulated_s"]}
+
+
+def format_fixed_cost(label: str, fc: dict) -> str:
+    """One line: the fixed cost of a run and its parts (:func:`fixed_cost`)."""
+    return (f"  {label:40s} fixed {fc['fixed_s']:5.2f} s wall ({fc['fixed_cpu_s']:.2f} s CPU): start-up and imports "
+            f"{fc['startup_s']:.2f} s, build {fc['build_s']:.2f} s, stage 1 {fc['stage1_s']:.2f} s "
+            f"({fc['stage1_method']}, {fc['stage1_simulated_s']:.2f} s simulated), start of stage 2 "
+            f"{fc['stage2_start_s']:.2f} s; load {os.getloadavg()[0]:.2f}")
 
 
 LINEARISED_BENCH_STEP_S = 2.0e-4  # the linearised coupling at twice the staggered step
@@ -322,8 +345,15 @@ def contact_predictors() -> tuple[str, ...]:
     return ("half_step",)
 
 
-def main(duration_s: float = 0.5, whole_runs: bool = True) -> int:
-    """Print every benchmark (used by ``rackfem bench``)."""
+def main(duration_s: float = 0.5, whole_runs: bool = True, fixed_only: bool = False) -> int:
+    """Print every benchmark (used by ``rackfem bench``); ``fixed_only``: only the fixed cost of a run
+    (process start to the first step of stage 2, warm caches) of the rigid and the full flexible default."""
+    if fixed_only:
+        print(f"fixed cost of a run at 30 km/h (process start to the first step of stage 2, after a warm-up process); "
+              f"load average {os.getloadavg()[0]:.2f} at the start")
+        for label, ws, pin in (("rigid", "rigid", "rigid"), ("4 flexible wheelsets + flexible pinion", "flexible", "flexible")):
+            print(format_fixed_cost(label, fixed_cost(ws, pin)), flush=True)
+        return 0
 
     print(f"rackfem benchmarks, h = 1e-4 s, {duration_s} s simulated per case (Exudyn {exu.__version__}); "
           f"load average {os.getloadavg()[0]:.2f} at the start")
@@ -372,7 +402,8 @@ def main(duration_s: float = 0.5, whole_runs: bool = True) -> int:
             mc = marginal_cost(ws, pin, extra=extra)
             fc = fixed_cost(ws, pin, extra=extra)
             print(f"  {scheme + ('' if predictor == 'half_step' else ' ' + predictor):16s} {label:40s} marginal {mc['marginal_s_per_s']:6.2f} s/s wall, "
-                  f"{mc['marginal_cpu_s_per_s']:6.2f} s/s CPU; fixed {fc['fixed_s']:5.2f} s ({fc['fixed_cpu_s']:.2f} s CPU) "
+                  f"{mc['marginal_cpu_s_per_s']:6.2f} s/s CPU; fixed {fc['fixed_s']:5.2f} s ({fc['fixed_cpu_s']:.2f} s CPU; "
+                  f"start-up {fc['startup_s']:.2f} s, build {fc['build_s']:.2f} s, stage 1 {fc['stage1_s']:.2f} s) "
                   f"(h = {mc['time_step_s']:g} s, walls {mc['wall_short_s']:.1f} / {mc['wall_long_s']:.1f} s, "
                   f"run-in {mc['run_in_s'][0]:.2f} / {mc['run_in_s'][1]:.2f} s, stage 1 {fc['stage1_method']}; "
                   f"load {os.getloadavg()[0]:.2f})")

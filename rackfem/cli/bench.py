@@ -4,7 +4,7 @@
 def cmd_bench(args) -> int:
     from rackfem.campaigns.bench import main
 
-    return main(args.duration, whole_runs=not args.quick)
+    return main(args.duration, whole_runs=not args.quick, fixed_only=args.fixed_cost)
 
 
 def register(sub) -> None:
@@ -15,4 +15,7 @@ def register(sub) -> None:
     p.add_argument("--duration", type=positive_float, default=0.5, help="simulated seconds per case (default 0.5)")
     p.add_argument("--quick", action="store_true",
                    help="only the running-stage cases (skip the marginal and fixed costs of whole runs, several minutes)")
+    p.add_argument("--fixed-cost", action="store_true",
+                   help="only the fixed cost of a run (process start to the first step of stage 2, warm caches; split into "
+                        "start-up, build, stage 1), rigid and full flexible")
     p.set_defaults(func=cmd_bench)
