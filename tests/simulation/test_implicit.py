@@ -96,7 +96,10 @@ def test_drive_line_and_rack_bars_are_refused(over, key):
                           "springs leave explicit; its stability limit scales with h^2: stable with L = 0.4 m at 2e-4 s "
                           "(test below), growing with L = 0.2 m, and stable with friction 0.02. With L = 0.4 m in both "
                           "runs the means still differ: bogie 1 (the pinion's) +1.1 to +4.5 %, bogie 2 within 0.4 %, "
-                          "the wheel-load sum +1.2 %, with twice the step-to-step scatter (not diagnosed further)",
+                          "with twice the step-to-step scatter; the recorded wheel-load sum plus the mesh's vertical force "
+                          "is then 5 kN (1.2 %) above the weight balance of the staggered run, consistent with the "
+                          "recorded force (the exact law at the state) exceeding the applied one (its linearisation "
+                          "from the start of the step) by the Hertz law's convexity (not verified further)",
                    strict=True)
 def test_linearised_runs_at_twice_the_step_with_the_same_wheel_loads():
     """At h = 2e-4 s (where the staggered scheme's stage 1 did not settle) the linearised scheme runs;
