@@ -10,7 +10,9 @@ mass (the unsprung mass per wheel of the default, the ``contact_damping_ns_per_m
 Hertz spring with Hunt-Crossley damping, ``N = C_H d^1.5 (1 + alpha d_dot)``, ``C_H`` from a
 tangent stiffness of 1.1e9 N/m at Q0 and ``alpha`` = 1.02 s/m (the default's values). The gap of
 point i is ``d_i = d0 + w(x_i(t)) - z_i`` with ``w`` the rail (rack) deflection interpolated by the
-track's shape functions at the moving position ``x_i(t) = x0_i + v t``.
+track's shape functions at the moving position ``x_i(t) = x0_i + v t``. The masses start at rest
+on the gap d0 over the track's own static deflection, so the measured interval holds their settling
+transient (a few kN, like the load changes of a rough track).
 
 The contact forces are one more ``ObjectGenericODE2`` whose ``forceUserFunction`` (the forces) and
 ``jacobianUserFunction`` (``k g g^T``, ``c g g^T`` as sparse triplets) are called by Exudyn inside
@@ -111,7 +113,7 @@ def _jacobian_triplets(zi, loc, wt, k, c, f_q, f_qt, out):
 
 
 def build(layout: str, duration_s: float, empty_force: bool = False):
-    """Track, 9 masses and the contact object; returns (mbs, counters dict)."""
+    """Track, 9 masses and the contact object (none for ``layout = "none"``); returns (mbs, counters, None)."""
     import exudyn as exu
     from exudyn.itemInterface import NodeGenericODE2, ObjectGenericODE2, VObjectGenericODE2
 
@@ -155,7 +157,7 @@ def build(layout: str, duration_s: float, empty_force: bool = False):
     c = np.zeros(n_pts)
     trip = np.zeros((n_pts * 81, 3))
     cache = {"t": None}
-    d0 = DELTA0_M + 0.0  # the track starts in its own static deflection; the masses start on the undeflected gap d0
+    d0 = DELTA0_M
 
     def weights(t):
         if cache["t"] != t:
@@ -214,7 +216,7 @@ def build(layout: str, duration_s: float, empty_force: bool = False):
     loc, wt = weights(0.0)
     _contact_force(np.zeros(n), np.zeros(n), zi, loc, wt, d0, C_HERTZ, ALPHA_S_PER_M, f, k, c)
     _jacobian_triplets(zi, loc, wt, k, c, 1.0, 0.0, trip)
-    return mbs, ctr, (zi, local_of_dof, beams, x0, model, n_pts)
+    return mbs, ctr, None
 
 
 def run_case(layout: str, h: float, duration_s: float, newton: str = "modified", empty_force: bool = False) -> dict:
@@ -263,6 +265,7 @@ def report(r: dict) -> str:
             f"force UF {r['force_calls'] / n:.2f} calls/step {1e6 * r['force_s'] / max(r['force_calls'], 1):.1f} us/call "
             f"(of which shape functions {1e3 * r['weights_s'] / n:.3f} ms/step), "
             f"Jacobian UF {r['jac_calls']} calls {1e6 * r['jac_s'] / max(r['jac_calls'], 1):.0f} us/call; "
+            f"q arrives as {r.get('q_type', '-')}; "
             f"load {r['load']:.2f}")
     if "error" in r:
         head += f"\n    error: {r['error']}"
