@@ -5,9 +5,12 @@ chainage ``x_e`` on, the rack is an *entry piece* of length ``L`` (one rigid bod
 coordinate ``z_e``, on springs, :mod:`rackfem.simulation.rack_entry`) whose front is a ramp: over
 ``L_r`` its teeth rise from the working depth ``h_w`` below their nominal height to it, along a
 cubic without a kink at either end (a kink would hit the pinion with the vertical speed ``v h_w /
-L_r``). The pinion meets the piece with the centre-distance increase::
+L_r``). The piece's springs stand on the track's rack supports, so the piece follows the rack's
+deflection ``w`` under the pinion. The pinion meets the piece with the centre-distance increase::
 
-    a = dz - (z_e - r(x)),      r(x) = h_w (1 - 3 u^2 + 2 u^3),  u = (x - x_e) / L_r in [0, 1]
+    a = dz - (w + z_e - r(x)),      r(x) = (h_w + c_r) (1 - 3 u^2 + 2 u^3),  u = (x - x_e) / L_r in [0, 1]
+
+with the clearance ``c_r`` (:data:`RAMP_CLEARANCE_M`) of the front below the pinion tip.
 
 (``dz`` the pinion's height above its nominal engaged position, ``a = h_w`` the pinion tip on the
 rack tooth tops). Beyond the piece the rack is the flexible rack of the track (``z_e`` replaced by
@@ -47,11 +50,17 @@ from rackfem.gear.mesh_force import SEPARATED, MeshForce, PinionRackMesh
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["ENGAGED_DEPTH_FRACTION", "BEFORE_ENTRY", "IN_GAP", "ON_TOOTH_TOP", "EntryContact", "RackEntryLaw"]
+__all__ = ["ENGAGED_DEPTH_FRACTION", "RAMP_CLEARANCE_M", "BEFORE_ENTRY", "IN_GAP", "ON_TOOTH_TOP", "EntryContact", "RackEntryLaw", "tooth_drop_distance_m",
+           "drop_distance_m"]
 
 #: fraction of the working depth that counts as engaged: 90 % leaves 1.5 contact ratio's worth of
 #: flank (the contact ratio falls to 1 only at 66 % of the depth, rackfem.analysis.rack_safety)
 ENGAGED_DEPTH_FRACTION = 0.9
+
+#: the piece's front sits this far below the pinion tip circle (m): the pinion, sunk on the track with its
+#: wheelset by the rail deflection and the Hertz approach (about 1-2 mm below the rack's own deflection), then
+#: meets the ramp without a step; assumption
+RAMP_CLEARANCE_M = 0.005
 
 BEFORE_ENTRY = 0   # the pinion before the entry chainage: no rack under it
 IN_GAP = 1         # a pinion tooth in a rack gap: the flank law
@@ -143,14 +152,14 @@ class RackEntryLaw:
         u = (x_m - self.x_e) / self.ramp_m
         if u < 0.0 or u >= 1.0:
             return 0.0
-        return self.h_w * (1.0 - u * u * (3.0 - 2.0 * u))
+        return (self.h_w + RAMP_CLEARANCE_M) * (1.0 - u * u * (3.0 - 2.0 * u))
 
     def ramp_slope_at(self, x_m: float) -> float:
         """``dr / dx`` on the ramp (0 elsewhere)."""
         u = (x_m - self.x_e) / self.ramp_m
         if u < 0.0 or u >= 1.0:
             return 0.0
-        return -6.0 * self.h_w * u * (1.0 - u) / self.ramp_m
+        return -6.0 * (self.h_w + RAMP_CLEARANCE_M) * u * (1.0 - u) / self.ramp_m
 
     def on_piece(self, x_m: float) -> bool:
         """Whether ``x_m`` lies on the entry piece."""
@@ -203,17 +212,34 @@ class RackEntryLaw:
         return EntryContact(f, top, ON_TOOTH_TOP, pen, piece)
 
     def drop_distance_m(self, speed_mismatch: float) -> float:
-        """Track distance the pinion travels from its arrival until its tooth reaches a gap (m; 0: in a gap at once).
+        """Track distance from the arrival until the pinion tooth reaches a gap (m), :func:`tooth_drop_distance_m`."""
+        m = self.mesh
+        return tooth_drop_distance_m(m.base_pitch_m, self.gap_half_width_m, m.cos_alpha, self.phase_offset, speed_mismatch)
 
-        The mismatch ``eps`` of the pinion speed (``omega r = (1 + eps) v``) moves the wrapped approach by
-        ``eps cos(alpha)`` per metre of track. ``inf`` when the tooth stands on a top and ``eps = 0``.
-        """
-        pb = self.mesh.base_pitch_m
-        d0 = self.phase_offset * pb        # relative to the gap centre, in [0, p_b)
-        if d0 <= self.gap_half_width_m or d0 >= pb - self.gap_half_width_m:
-            return 0.0
-        if speed_mismatch == 0.0:
-            return math.inf
-        rate = abs(speed_mismatch) * self.mesh.cos_alpha
-        to_go = (pb - self.gap_half_width_m - d0) if speed_mismatch > 0.0 else (d0 - self.gap_half_width_m)
-        return to_go / rate
+
+def tooth_drop_distance_m(base_pitch_m: float, gap_half_width_m: float, cos_alpha: float, phase_offset: float,
+                          speed_mismatch: float) -> float:
+    """Track distance the pinion travels from its arrival until its tooth reaches a gap (m; 0: in a gap at once).
+
+    The mismatch ``eps`` of the pinion speed (``omega r = (1 + eps) v``) moves the wrapped approach by
+    ``eps cos(alpha)`` per metre of track; the tooth starts ``phi p_b`` past a gap centre. ``inf``
+    when it stands on a top and ``eps = 0``.
+    """
+    d0 = (phase_offset % 1.0) * base_pitch_m
+    if d0 <= gap_half_width_m or d0 >= base_pitch_m - gap_half_width_m:
+        return 0.0
+    if speed_mismatch == 0.0:
+        return math.inf
+    to_go = (base_pitch_m - gap_half_width_m - d0) if speed_mismatch > 0.0 else (d0 - gap_half_width_m)
+    return to_go / (abs(speed_mismatch) * cos_alpha)
+
+
+def drop_distance_m(scenario, phase_offset: float, speed_mismatch: float) -> float:
+    """:func:`tooth_drop_distance_m` for the pinion and rack of ``scenario`` (geometry only, no stiffness table)."""
+    from rackfem.analysis.rack_safety import working_depth_m
+    from rackfem.gear.strub import StrubGeometry
+
+    g = StrubGeometry.from_rack_parameters(scenario.rack)
+    sa, ca = math.sin(g.pressure_angle_rad), math.cos(g.pressure_angle_rad)
+    b_n = float(scenario.rack.backlash_m) * ca
+    return tooth_drop_distance_m(g.base_pitch_m, 0.5 * b_n + sa * working_depth_m(g), ca, phase_offset, speed_mismatch)

@@ -178,3 +178,17 @@ def _build(topology) -> SignalRegistry:
 
 #: Name -> unit of the signals every result file has (the rack car's contract signals, docs/interface.md).
 SIGNAL_UNITS: dict[str, str] = {s.name: s.unit for s in _default_registry() if s.contract}
+
+
+#: The signals of the rack entry (``rack_entry.enabled``, :mod:`rackfem.simulation.rack_entry`), after all others;
+#: ``index`` is the column of :attr:`rackfem.simulation.rack_entry.RackEntry.QUANTITIES`.
+RACK_ENTRY_SIGNALS: tuple[Signal, ...] = (
+    Signal("rack_entry_piece_deflection", "m", "downward deflection of the entry piece (its stop at 0)", "rack_entry", 0),
+    Signal("rack_entry_top_force", "N", "normal force of the pinion tip on a rack tooth top land", "rack_entry", 1),
+    Signal("rack_entry_push_down_force", "N", "downward force of the pinion on the entry piece (tooth top and flanks; 0 off the piece)",
+           "rack_entry", 2),
+    Signal("rack_entry_region", "-", "pinion at the entry: 0 before it, 1 a tooth in a gap, 2 the tip on a tooth top", "rack_entry", 3,
+           sampled=True),
+    Signal("rack_entry_adhesion_torque", "N m", "total axle torque of the adhesion drive", "rack_entry", 4),
+    Signal("rack_entry_engagement_depth", "m", "engagement depth at the entry (pinion tip below the rack tooth tops)", "rack_entry", 5),
+)

@@ -278,6 +278,7 @@ def validate_consistency(scenario: Scenario, origin: str) -> None:
 
     check_alignment(scenario, origin)
     scenario.drive.check(scenario, origin)
+    scenario.rack_entry.check(scenario, origin)
 
 
 #: Principal inertias (x, y, z) of every rigid body, as vehicle parameter names; the pinion's

@@ -742,6 +742,108 @@ class DriveParameters:
                                     "drive.emergency_brake_torque_n_m")
 
 
+@dataclass(frozen=True)
+class RackEntryParameters:
+    """The rack entry: a sprung entry piece engaged from adhesion running (:mod:`rackfem.simulation.rack_entry`;
+    docs/model.md, "Rack entry").
+
+    Off by default (the pinion meshes from the start, as before). On: the train runs on adhesion (a
+    PI speed controller's axle torque on ``adhesion_wheelsets``), the pinion turns ``speed_mismatch``
+    faster than the rack-synchronous speed with no rack under it until it reaches the entry piece
+    ``entry_chainage_m`` ahead of its start; the piece (``piece_*``) yields on its preloaded springs
+    when a pinion tooth lands on a rack tooth top. Once a tooth is in a gap the motor slows to the
+    synchronous speed and the adhesion torque fades out over ``handover_s``.
+    """
+
+    enabled: bool = param(False, "-", "rackfem: off, the pinion meshes from the start of the run (the paper's case)",
+                          doc="simulate the rack entry")
+    entry_chainage_m: float = param(8.0, "m", "rackfem: the start of the entry piece 8 m ahead of the pinion's position at the "
+                                    "start of the run: past the run-in (0.2 s, 1.1 m at 20 km/h) with room for the "
+                                    "adhesion drive's start transient to decay", **POS, doc="distance from the pinion's start "
+                                    "position to the entry piece")
+    piece_length_m: float = param(3.5, "m", "assumption: entry pieces of Strub and Abt lines are one short rack bar of about "
+                                  "3-4 m; it must hold the ramp and the drift of the tooth phase to a gap "
+                                  "(1.9 m at the default 2 % mismatch from a tooth top)", **POS, doc="length of the entry piece")
+    ramp_length_m: float = param(1.0, "m", "assumption: the piece's front lowered by the working depth (44.6 mm), rising over "
+                                 "1 m (peak slope 6.7 %): the pinion meets it with at most 0.37 m/s vertically at 20 km/h",
+                                 **POS, doc="length of the entry ramp")
+    piece_mass_kg: float = param(250.0, "kg", "assumption: 3.5 m of Strub rack (35 kg/m, track.rack_mass_per_length_kg_per_m) "
+                                 "plus its spring frame (about 130 kg)", **POS)
+    spring_stiffness_n_per_m: float = param(2.0e5, "N/m", "assumption: the piece pushed down by the whole working depth "
+                                            "(44.6 mm) takes 8.9 kN above its preload, 24 kN in all, a quarter of the static "
+                                            "load of the pinion's wheelset (about 108 kN): the pinion stays on the rails", **POS,
+                                            doc="vertical stiffness of the piece's springs (all together)")
+    spring_preload_n: float = param(15.0e3, "N", "assumption: above the vertical part of the traction tooth force on the default "
+                                    "gradient (54 kN x sin(alpha) = 13.1 kN), so the loaded piece stays on its upper stop",
+                                    **NONNEG, doc="preload pressing the piece up against its stop (net of its weight)")
+    damping_ns_per_m: float = param(4.0e3, "N s/m", "assumption: damping ratio 0.28 of the piece on its springs "
+                                    "(2 zeta sqrt(k m) = 2 x 0.28 x 7071), rubber-bushed spring guides", **NONNEG)
+    stop_stiffness_n_per_m: float = param(1.0e8, "N/m", "assumption: a rubber-padded steel stop; the preload compresses it by "
+                                          "0.15 mm; stable in the staggered coupling at h = 1e-4 s with the piece mass "
+                                          "(omega h = 0.06)", **POS, doc="stiffness of the upper stop")
+    tooth_top_stiffness_n_per_m: float = param(1.0e9, "N/m", "assumption: the order of the mesh stiffness (1.0e9 N/m, cycle "
+                                               "mean); in series with the piece springs it changes the push-down force by "
+                                               "2e-4", **POS, doc="stiffness of the pinion tip on a rack tooth top land")
+    phase_offset: float = param(0.5, "-", "rackfem: the worst case, the arriving pinion tooth centred on a rack tooth top "
+                                "(0: centred in a gap; fraction of a pitch, the tooth ahead of the gap centre)", low=0.0,
+                                low_inclusive=True, high=0.999999, doc="tooth phase of the pinion at its arrival")
+    speed_mismatch: float = param(0.02, "-", "assumption: the pinion motor runs 2 % above the rack-synchronous speed so that a "
+                                  "tooth on a tooth top slides off within the piece (1 % would need 3.9 m)", low=-0.1,
+                                  high=0.1, doc="relative pinion overspeed before the engagement (omega r_p / v - 1)")
+    handover_s: float = param(1.0, "s", "assumption: the traction passes from the wheels to the pinion within about 1 s, of the "
+                              "order of the speed controller's time constant (0.6 s, drive.speed_controller_bandwidth_hz)",
+                              **POS, doc="time over which the adhesion torque fades out and the motor synchronises")
+    adhesion_wheelsets: list = param([1, 2, 3, 4], "-", "assumption: every wheelset driven by adhesion, as on a mixed "
+                                     "adhesion-rack railcar; the friction used on 120 per mille is then (G + R) / (M g cos) = 0.12 "
+                                     "of contact.friction_coefficient = 0.3", doc="wheelsets (numbers) driven on adhesion")
+
+    def check(self, scenario: "Scenario", origin: str | None) -> None:
+        """Checks of the entry against the rest of the scenario (only when ``enabled``).
+
+        Raises
+        ------
+        ScenarioError
+            Naming the key: a ramp not shorter than the piece, unknown or repeated adhesion wheelsets,
+            a tooth phase that cannot reach a gap within the piece, or a model the entry does not
+            support (linearised coupling, a pinion on the bogie or two pinions, a flexible pinion, a
+            controlled drive or emergency brake, a plan with curves).
+        """
+        if not self.enabled:
+            return
+        if self.ramp_length_m >= self.piece_length_m:
+            raise ScenarioError(f"expected the ramp ({self.ramp_length_m:g} m) to be shorter than the piece "
+                                f"({self.piece_length_m:g} m)", origin, "rack_entry.ramp_length_m")
+        n_ws = 4
+        ws = list(self.adhesion_wheelsets)
+        if not ws or len(set(ws)) != len(ws) or any(int(w) != w or not 1 <= w <= n_ws for w in ws):
+            raise ScenarioError(f"expected distinct wheelset numbers 1-{n_ws}, got {ws}", origin, "rack_entry.adhesion_wheelsets")
+        unsupported = (
+            (scenario.solver.coupling != "staggered", "solver.coupling", "the linearised contact springs have no entry model; "
+             "use 'staggered'"),
+            (scenario.vehicle.pinion_mount != "wheelset", "vehicle.pinion_mount", "the entry drives the pinion through its drive "
+             "line: it needs 'wheelset'"),
+            (scenario.vehicle.pinion_count != 1, "vehicle.pinion_count", "the entry is modelled for one pinion"),
+            (scenario.flex.pinion != "rigid", "flex.pinion", "the entry is modelled for a rigid pinion"),
+            (scenario.drive.mode != "prescribed_speed", "drive.mode", "the entry prescribes the motor speed ('prescribed_speed')"),
+            (math.isfinite(scenario.drive.emergency_brake_start_s) or math.isfinite(scenario.drive.emergency_brake_start_distance_m),
+             "drive.emergency_brake_start_s", "no emergency brake with the entry"),
+            (any(str(row.get("type", "")) not in ("gradient", "vertical_curve", "straight") for row in scenario.track.alignment),
+             "track.alignment", "the entry is modelled on straight track (gradients and vertical curves allowed)"),
+        )
+        for bad, key, why in unsupported:
+            if bad:
+                raise ScenarioError(f"rack_entry.enabled = true: {why}", origin, key)
+        from rackfem.gear.rack_entry import drop_distance_m
+
+        drop = drop_distance_m(scenario, self.phase_offset, self.speed_mismatch)
+        room = self.piece_length_m - 0.5
+        if not drop <= room:
+            raise ScenarioError(f"the arriving tooth at phase {self.phase_offset:g} reaches a gap only {drop:.2f} m after the "
+                                f"piece's start at a speed mismatch of {self.speed_mismatch:g}; the piece ({self.piece_length_m:g} m) "
+                                f"must leave 0.5 m after it: raise rack_entry.speed_mismatch or the piece length", origin,
+                                "rack_entry.speed_mismatch")
+
+
 SECTIONS: dict[str, type] = {
     "track": TrackParameters,
     "vehicle": VehicleParameters,
@@ -754,6 +856,7 @@ SECTIONS: dict[str, type] = {
     "irregularity": IrregularityParameters,
     "safety": SafetyParameters,
     "drive": DriveParameters,
+    "rack_entry": RackEntryParameters,
 }
 
 
@@ -784,6 +887,7 @@ class Scenario:
     irregularity: IrregularityParameters = field(default_factory=IrregularityParameters)
     safety: SafetyParameters = field(default_factory=SafetyParameters)
     drive: DriveParameters = field(default_factory=DriveParameters)
+    rack_entry: RackEntryParameters = field(default_factory=RackEntryParameters)
     sources: dict = field(default_factory=dict, compare=False)
     file: str | None = field(default=None, compare=False)
 

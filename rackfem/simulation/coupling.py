@@ -235,6 +235,7 @@ class TrainTrackCoupling:
         self.mesh_torques_n_m = np.zeros(npn)      # mesh torque on each spin coordinate of the last evaluation
         self.mesh_torque_n_m = 0.0                 # pinion 1's
         self.taylor_predictor = False              # solver.contact_predictor = "taylor" (taylor_indices)
+        self.rack_entry = None                     # RackEntry (rackfem.simulation.rack_entry) of a run with the rack entry
         self._taylor_idx = None                    # coordinates whose acceleration enters the taylor predictor
         if flex is not None:
             self.attach_flex(flex)
@@ -369,6 +370,14 @@ class TrainTrackCoupling:
         else:
             kernels.pinion_modal_forces(fp.phi_mesh, m.force_x_N, m.force_z_N, self.pinion_flex_force)
         return m
+
+    def _entry_mesh(self, q, qd, theta, theta_d, x_p, vx_p, dz_p, vz_p, rack_ux, rack_uz, rack_vz, rack_vx, t):
+        """Pinion 1's contact at the rack entry: the mesh force, its vertical load on the track's rack (through the entry
+        piece's springs on the piece) and the lift (centre distance above the engaged position; None before the entry)."""
+        e = self.rack_entry.contact(q, qd, theta, theta_d, x_p, vx_p, dz_p, vz_p, rack_ux, rack_uz, rack_vz, rack_vx, t)
+        if e.region == 0:
+            return e.mesh, 0.0, None
+        return e.mesh, -e.mesh.force_z_N, self.rack_entry.law.h_w - e.depth_m
 
     def _pinion_angle(self, q, qd, t: float, carrier_pitch: float, carrier_pitch_rate: float, k: int = 0) -> tuple[float, float]:
         """Angle about +y of pinion ``k`` and its rate, the ``theta`` of the mesh law.
@@ -534,8 +543,13 @@ class TrainTrackCoupling:
                 gz, gvz = self.excitation.rack_geometry_m(p_p[0], v_p[0], t)
                 rack_uz, rack_vz = rack_uz + gz, rack_vz + gvz
             bar_u, bar_v = self._rack_x(q, qd, p_p[0], k)
-            m = self._mesh(q, qd, theta, theta_d, p_p[0], v_p[0], Q[n, 2], v_p[2], rack_ux + bar_u, rack_uz, rack_vz, rack_vx=bar_v,
-                           k=k)
+            if self.rack_entry is not None and k == 0 and self.rack_entry.active(t):  # the rack entry (rackfem.simulation.rack_entry)
+                m, fz_rack, lift = self._entry_mesh(q, qd, theta, theta_d, p_p[0], v_p[0], Q[n, 2], v_p[2], rack_ux + bar_u, rack_uz,
+                                                    rack_vz, bar_v, t)
+            else:
+                m = self._mesh(q, qd, theta, theta_d, p_p[0], v_p[0], Q[n, 2], v_p[2], rack_ux + bar_u, rack_uz, rack_vz, rack_vx=bar_v,
+                               k=k)
+                fz_rack, lift = -m.force_z_N, None
             f_v[n, 0] += m.force_x_N
             f_v[n, 2] += m.force_z_N
             if self.spin_indices[k] < 0:
@@ -543,7 +557,9 @@ class TrainTrackCoupling:
             self.mesh_torques_n_m[k] = m.torque_N_m
             st.set_mesh(k, m)
             st.pinion_lift_m[k] = Q[n, 2] + (self.mesh_elastic_m[2] if self.flex_pinion is not None else 0.0) - rack_uz
-            fz_pts[pt] = -m.force_z_N
+            if lift is not None:
+                st.pinion_lift_m[k] = lift
+            fz_pts[pt] = fz_rack
         self.mesh_torque_n_m = float(self.mesh_torques_n_m[0])
 
         # ---------------- running resistance on the car body (opposes motion, smooth at rest)
@@ -552,6 +568,8 @@ class TrainTrackCoupling:
         res = self.resistance(abs(vx)) * math.tanh(vx / 0.05)
         f_v[cb, 0] -= res
         st.resistance_n = res
+        if self.rack_entry is not None:  # the adhesion drive's axle torques
+            self.rack_entry.add_loads(f_v, t)
 
         if fl is not None:  # two-way journal coupling: the elastic journal displacement in the primary springs
             fl.add_journal_reactions(q, qd, self.vidx, f_v)
@@ -641,8 +659,13 @@ class TrainTrackCoupling:
                 gz, gvz = self.excitation.rack_geometry_m(x_p, qd[i7], t)
                 rack_uz, rack_vz = rack_uz + gz, rack_vz + gvz
             bar_u, bar_v = self._rack_x(q, qd, x_p, k)
-            m = self._mesh(q, qd, theta, theta_d, x_p, qd[i7], q[i7 + 2], qd[i7 + 2], rack_ux + bar_u, rack_uz, rack_vz, fast=True,
-                           rack_vx=bar_v, k=k)
+            if self.rack_entry is not None and k == 0 and self.rack_entry.active(t):  # the rack entry (rackfem.simulation.rack_entry)
+                m, fz_rack, lift = self._entry_mesh(q, qd, theta, theta_d, x_p, qd[i7], q[i7 + 2], qd[i7 + 2], rack_ux + bar_u, rack_uz,
+                                                    rack_vz, bar_v, t)
+            else:
+                m = self._mesh(q, qd, theta, theta_d, x_p, qd[i7], q[i7 + 2], qd[i7 + 2], rack_ux + bar_u, rack_uz, rack_vz, fast=True,
+                               rack_vx=bar_v, k=k)
+                fz_rack, lift = -m.force_z_N, None
             f_v[n, 0] = m.force_x_N
             f_v[n, 2] = m.force_z_N
             if self.spin_indices[k] < 0:
@@ -650,7 +673,9 @@ class TrainTrackCoupling:
             self.mesh_torques_n_m[k] = m.torque_N_m
             st.set_mesh(k, m)
             st.pinion_lift_m[k] = q[i7 + 2] + (self.mesh_elastic_m[2] if self.flex_pinion is not None else 0.0) - rack_uz
-            fz_pts[pt] = -m.force_z_N
+            if lift is not None:
+                st.pinion_lift_m[k] = lift
+            fz_pts[pt] = fz_rack
         self.mesh_torque_n_m = float(self.mesh_torques_n_m[0])
 
         cb = self.carbody_row
@@ -658,6 +683,8 @@ class TrainTrackCoupling:
         res = self.resistance(abs(vx)) * math.tanh(vx / 0.05)
         f_v[cb, 0] = -res
         st.resistance_n = res
+        if self.rack_entry is not None:  # the adhesion drive's axle torques
+            self.rack_entry.add_loads(f_v, t)
         if fl is not None:  # two-way journal coupling: the elastic journal displacement in the primary springs
             fl.add_journal_reactions(q, qd, self.vidx, f_v)
 
@@ -708,7 +735,11 @@ class TrainTrackCoupling:
             qp = q + (0.5 * h) * qd  # the half-step predictor of the laws, on the coordinates
             qp[i] += (0.5 * h) * qd[i] + (0.5 * h * h) * sd.GetODE2Coordinates_tt(copy=False)[i]
             q = qp
+        if self.rack_entry is not None:  # the engagement and the adhesion torque of the step
+            self.rack_entry.advance(self, q, qd, t)
         f_v, f_t = self.evaluate(q, qd, t)
+        if self.rack_entry is not None:
+            self.rack_entry.set_piece_load(mbs, q, qd)
         self.relax_rail_velocity(abs(float(qd[self.vidx[self.carbody_row, 0]])))
         mbs.SetObjectParameter(self.vehicle.force_object, "forceVector", f_v)
         self.update_drive_line(mbs, t_end_of_step)

@@ -226,8 +226,15 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
         scenario = apply_overrides(scenario, {"irregularity": {"seed": seed}}, "override")
     from rackfem.excitation.builder import run_distance_m
 
+    entry_on = scenario.rack_entry.enabled
+    if entry_on and scenario.rack_entry.entry_chainage_m <= v * sol.run_in_s:
+        from rackfem.errors import ScenarioError
+
+        raise ScenarioError(f"the entry piece must lie beyond the run-in: {v * sol.run_in_s:.2f} m at {speed_kmh:g} km/h "
+                            f"(solver.run_in_s = {sol.run_in_s:g} s)", scenario.file, "rack_entry.entry_chainage_m")
     t_wall = _time.perf_counter()
     system = build_system(scenario, v, run_distance_m(scenario, v, duration))
+    entry = system.rack_entry
     # record at the step rate, decimate to the sensor rate with an anti-alias filter
     decimation = max(1, int(round(1.0 / (sol.sample_rate_hz * sol.time_step_s))))
     if 1.0 / sol.time_step_s < 0.999 * sol.sample_rate_hz:
@@ -239,6 +246,8 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
 
     def cb(mbs, t):
         rec(mbs, t)
+        if entry is not None and rec.active:  # the entry's signals at the recorder's steps
+            entry.record(mbs)
         if progress is not None and int(round(t / sol.time_step_s)) % 200 == 0:
             progress(t, t_total[0])
 
@@ -259,7 +268,7 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
     if run_in > 0:
         _solve(system, scenario, t1, t1 + run_in)
     pitch_rate = rec.max_abs_recent("carbody_pitch_rate", window, sol.time_step_s) if run_in > 0 else 0.0
-    while pitch_rate > threshold and run_in + RUN_IN_STEP_S <= run_in_cap + 1e-9:
+    while pitch_rate > threshold and run_in + RUN_IN_STEP_S <= run_in_cap + 1e-9 and entry is None:  # the entry: run-in fixed
         _solve(system, scenario, t1 + run_in, t1 + run_in + RUN_IN_STEP_S)
         run_in += RUN_IN_STEP_S
         window = RUN_IN_WINDOW_S
@@ -282,6 +291,11 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
     wall = _time.perf_counter() - t_wall
     sig = rec.signals()
     units = rec.units
+    if entry is not None:
+        from rackfem.results.signals import RACK_ENTRY_SIGNALS
+
+        sig.update(entry.signals(decimation))
+        units = {**units, **{x.name: x.unit for x in RACK_ENTRY_SIGNALS}}
     import exudyn as exu
 
     attrs = {
@@ -309,6 +323,10 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
         "simulated_time_s": t_end,
         **drive_attributes(system.coupling.drive),
     }
+    if entry is not None:
+        from rackfem.simulation.rack_entry import rack_entry_json
+
+        attrs["rack_entry_json"] = rack_entry_json(entry)
     result = Result(signals=sig, units=units, attrs=attrs)
     result.attrs["rack_safety_json"] = rack_safety_json(result, scenario)
     return result

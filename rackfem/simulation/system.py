@@ -37,6 +37,7 @@ class TrainTrackSystem:
     static_info: dict = None    # the static solve's iterations and residual (rackfem.simulation.statics)
     springs: object = None      # LinearisedContactSprings of solver.coupling = "linearised" (rackfem.simulation.implicit)
     resistance_load: object = None  # stage-1 load on the car body: the running resistance of the stage-2 speed
+    rack_entry: object = None   # RackEntry when rack_entry.enabled (rackfem.simulation.rack_entry)
 
     def start_running(self, speed_m_per_s: float, t_start_s: float) -> None:
         """Start stage 2 at ``t_start_s``: release the pinion drive, and give every vehicle body the
@@ -61,6 +62,8 @@ class TrainTrackSystem:
         sd.SetODE2Coordinates_t(qd, exu.ConfigurationType.Current)
         if self.flex is not None:  # gyroscopic term of the elastic modes at the nominal spin
             self.flex.set_spin(self.mbs, speed_m_per_s / self.vehicle.layout.wheel_radius_m)
+        if self.rack_entry is not None:  # the piece ahead of the pinion, the adhesion drive, the pinion's overspeed
+            self.rack_entry.start(self, speed_m_per_s)
 
     def offset_wheelsets_laterally(self, offsets_m: np.ndarray) -> None:
         """Add lateral displacements (m) to the wheelsets 1, 2, ... (initial and current configuration)."""
@@ -160,8 +163,16 @@ def build_system(scenario: Scenario, speed_m_per_s: float, excitation_length_m: 
     wheel_rail = WheelRailContact.from_parameters(scenario.contact, rail_half_distance_m=layout.rail_crown_lateral_m,
                                                   time_step_s=scenario.solver.time_step_s, gauge_m=scenario.track.gauge_m,
                                                   static_wheel_load_n=static_wheel_load_n(scenario))
-    drive = DriveSchedule(t_run_start_s=math.inf, speed_m_per_s=speed_m_per_s,
-                          pitch_radius_m=layout.pinion_pitch_radius_m, ramp_s=0.0)
+    rack_entry = None
+    if scenario.rack_entry.enabled:  # the rack entry: the pinion meets the rack at the entry piece (rackfem.simulation.rack_entry)
+        from rackfem.simulation.rack_entry import build_rack_entry, entry_schedule
+
+        drive = entry_schedule(scenario, speed_m_per_s, layout.pinion_pitch_radius_m)
+        rack_entry = build_rack_entry(scenario, vehicle, meshes[0], drive)
+        rack_entry.piece.add_to_mbs(mbs)
+    else:
+        drive = DriveSchedule(t_run_start_s=math.inf, speed_m_per_s=speed_m_per_s,
+                              pitch_radius_m=layout.pinion_pitch_radius_m, ramp_s=0.0)
     from rackfem.simulation.drive import build_drive
 
     drive = build_drive(scenario, drive, scenario.solver.time_step_s)  # the schedule itself unless drive.mode / the brake say otherwise
@@ -195,7 +206,7 @@ def build_system(scenario: Scenario, speed_m_per_s: float, excitation_length_m: 
     from rackfem.excitation.builder import build_excitation
 
     excitation = build_excitation(scenario, excitation_length_m)
-    for part in (flex, flex_pinion, rack_bars):
+    for part in (flex, flex_pinion, rack_bars, rack_entry and rack_entry.piece):
         if part is not None:
             part.resolve_indices(mbs)
     coupling = TrainTrackCoupling(track=track, track_ode2=ex_track.ode2_indices, set_track_forces=ex_track.set_forces,
@@ -203,6 +214,7 @@ def build_system(scenario: Scenario, speed_m_per_s: float, excitation_length_m: 
                                   time_step_s=scenario.solver.time_step_s, excitation=excitation if excitation.active else None,
                                   flex=flex, flex_pinion=flex_pinion, rack_bars=rack_bars, callback=callback,
                                   rail_relaxation_length_m=scenario.contact.rail_velocity_relaxation_length_m)
+    coupling.rack_entry = rack_entry
     if flex is not None and flex.journal_coupling:  # two-way: the primary springs on the elastic journals
         coupling.attach_journal_springs(mbs)
     from rackfem.simulation.alignment_loads import profile_loads_for
@@ -257,4 +269,5 @@ def build_system(scenario: Scenario, speed_m_per_s: float, excitation_length_m: 
         damping[line.drive_spring] = (cd, float(_settling_damping(np.array([kd / r2]), np.array([cd / r2]), v.total_mass_kg)[0] * r2))
     log.info("system: %d track coordinates, %d vehicle nodes, gravity %s", track.n_dofs, len(vehicle.nodes), gravity_vector(theta))
     return TrainTrackSystem(scenario, SC, mbs, track, ex_track, vehicle, coupling, damping, flex=flex,
-                            flex_pinion=flex_pinion, rack_bars=rack_bars, resistance_load=resistance_load, springs=springs)
+                            flex_pinion=flex_pinion, rack_bars=rack_bars, resistance_load=resistance_load, springs=springs,
+                            rack_entry=rack_entry)
