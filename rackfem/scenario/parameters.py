@@ -757,10 +757,10 @@ class RackEntryParameters:
 
     enabled: bool = param(False, "-", "rackfem: off, the pinion meshes from the start of the run (the paper's case)",
                           doc="simulate the rack entry")
-    entry_chainage_m: float = param(8.0, "m", "rackfem: the start of the entry piece 8 m ahead of the pinion's position at the "
-                                    "start of the run: past the run-in (0.2 s, 1.1 m at 20 km/h) with room for the "
-                                    "adhesion drive's start transient to decay", **POS, doc="distance from the pinion's start "
-                                    "position to the entry piece")
+    entry_chainage_m: float = param(2.5, "m", "rackfem: the start of the entry piece 2.5 m ahead of the pinion's position at the "
+                                    "start of the run: past the run-in (0.2 s, 1.1 m at 20 km/h), and the 0.45 s before the "
+                                    "arrival at 20 km/h hold a whole period of the train's 2 Hz surge for the adhesion check",
+                                    **POS, doc="distance from the pinion's start position to the entry piece")
     piece_length_m: float = param(3.5, "m", "assumption: entry pieces of Strub and Abt lines are one short rack bar of about "
                                   "3-4 m; it must hold the ramp and the drift of the tooth phase to a gap "
                                   "(1.9 m at the default 2 % mismatch from a tooth top)", **POS, doc="length of the entry piece")
@@ -790,8 +790,10 @@ class RackEntryParameters:
     speed_mismatch: float = param(0.02, "-", "assumption: the pinion motor runs 2 % above the rack-synchronous speed so that a "
                                   "tooth on a tooth top slides off within the piece (1 % would need 3.9 m)", low=-0.1,
                                   high=0.1, doc="relative pinion overspeed before the engagement (omega r_p / v - 1)")
-    handover_s: float = param(1.0, "s", "assumption: the traction passes from the wheels to the pinion within about 1 s, of the "
-                              "order of the speed controller's time constant (0.6 s, drive.speed_controller_bandwidth_hz)",
+    handover_s: float = param(3.0, "s", "rackfem: the load path changes from the four wheelsets to the pinion's wheelset, which "
+                              "excites the train's surge on its drive chain (about 2 Hz, 3 % damping, measured); over 3 s (6 "
+                              "periods) the fade is quasi-static: the mean mesh force 1 s after it lies within 0.05 % of the "
+                              "balance (G + R) / cos(alpha), against up to 1.8 % after a 1 s fade (measured, 20 km/h)",
                               **POS, doc="time over which the adhesion torque fades out and the motor synchronises")
     adhesion_wheelsets: list = param([1, 2, 3, 4], "-", "assumption: every wheelset driven by adhesion, as on a mixed "
                                      "adhesion-rack railcar; the friction used on 120 per mille is then (G + R) / (M g cos) = 0.12 "
