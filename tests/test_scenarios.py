@@ -89,3 +89,21 @@ def test_gradient_transition_script(tmp_path):
     assert s["climb_out"]["passed"] and s["engagement"]["available"] and s["tooth_force"]["passed"]
     assert numbers["engagement_depth_min_m"] == pytest.approx(s["engagement"]["depth_min_m"], abs=1e-12)
     assert (tmp_path / "report.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_rack_entry_script(tmp_path):
+    """The rack entry (slow: 23 s of wall), shortened to 1.6 s (the tooth rides onto a tooth top, slides 1.93 m over it and drops into a gap at
+    1.64 s): the tooth reaches the gap where the drift of its phase says (within 1 %: the car body's travel stands for the
+    pinion's, 5 kHz samples), the tooth-top force is the piece's spring law F_0 + k h_w within 2 % (the sliding's dynamics,
+    measured 0.7 %), the adhesion traction before the entry is G + R within 1 %, the peak tooth force lies below the rated
+    force, and the report figure is written."""
+    run_script("rack_entry.py", tmp_path, "--duration", "1.6")
+    n = json.loads((tmp_path / "numbers.json").read_text())
+    assert n["speed_kmh"] == 10.0 and n["phase_offset"] == 0.5
+    assert n["drop_distance_m"] == pytest.approx(n["drop_distance_closed_form_m"], rel=0.01)
+    assert n["max_top_force_n"] == pytest.approx(n["push_down_spring_law_n"], rel=0.02)
+    assert n["adhesion_traction_before_entry_n"] == pytest.approx(n["traction_balance_n"], rel=0.01)
+    assert 0.0 < n["peak_tooth_force_n"] < n["rack_rated_force_n"]
+    assert n["rack_safety"]["rack_entry"]["engaged"]
+    assert (tmp_path / "report.png").stat().st_size > 10_000

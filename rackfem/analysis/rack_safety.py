@@ -79,6 +79,7 @@ summaries.
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 from typing import Any
@@ -506,8 +507,17 @@ def rack_safety_indices(result: Any, scenario: Any = None) -> dict[str, Any]:
         },
     }
     limit_depth = engagement_limit_m(geometry, sp.min_contact_ratio)
-    if PINION_LIFT_SIGNAL in result.signals:
-        depth = engagement_depth_m(sig(PINION_LIFT_SIGNAL), geometry)
+    entry = json.loads(result.attrs["rack_entry_json"]) if "rack_entry_json" in result.attrs else None
+    engaged = t[keep] >= entry["engagement_time_s"] if entry is not None else np.ones(np.count_nonzero(keep), dtype=bool)
+    if entry is not None:  # the rack entry: the pinion is engaged from the engagement on (docs/model.md, "Rack entry")
+        util_entry = tooth_force_utilisation(np.array([entry["peak_tooth_force_n"]]), sp.rack_rated_force_n)
+        out["rack_entry"] = {"engaged": bool(entry["engaged"]), "engagement_time_s": entry["engagement_time_s"],
+                             "peak_tooth_force_n": entry["peak_tooth_force_n"], "peak_tooth_force_utilisation": util_entry,
+                             "max_push_down_force_n": entry["max_push_down_force_n"], "max_top_force_n": entry["max_top_force_n"],
+                             "max_piece_deflection_m": entry["max_piece_deflection_m"], "passed": bool(entry["engaged"] and util_entry <= 1.0)}
+        notes.append("rack entry: the engagement depth from the engagement on")
+    if PINION_LIFT_SIGNAL in result.signals and np.any(engaged):
+        depth = engagement_depth_m(sig(PINION_LIFT_SIGNAL)[engaged], geometry)
         out["engagement"] = {"available": True, "working_depth_m": working_depth_m(geometry),
                              "depth_min_m": float(np.min(depth)), "depth_max_m": float(np.max(depth)),
                              "limit_m": limit_depth, "min_contact_ratio": sp.min_contact_ratio,
@@ -516,7 +526,7 @@ def rack_safety_indices(result: Any, scenario: Any = None) -> dict[str, Any]:
         out["engagement"] = {"available": False, "working_depth_m": working_depth_m(geometry), "limit_m": limit_depth,
                              "min_contact_ratio": sp.min_contact_ratio,
                              "reason": f"signal '{PINION_LIFT_SIGNAL}' (pinion centre distance from the rack above nominal, m) "
-                                       "is not recorded"}
+                                       "is not recorded" if np.any(engaged) else "the pinion did not engage at the rack entry"}
         notes.append(f"engagement depth needs the signal '{PINION_LIFT_SIGNAL}'")
     util = tooth_force_utilisation(fn, sp.rack_rated_force_n)
     out["tooth_force"] = {"max_n": float(np.max(fn)), "p9985_n": float(np.percentile(fn, EN14363_PERCENTILES[1])),

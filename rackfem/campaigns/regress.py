@@ -25,7 +25,8 @@ car-body level by 0.03-0.06 dB and the bounce frequency by 5e-3. The tolerances 
 the response to a 1 % mass change. Cross-machine differences were not measured (one machine);
 widen a tolerance only with the measured difference in the commit that does it. The braking and
 gradient cases (:data:`BRAKING_TOLERANCES`, :data:`GRADIENT_TOLERANCES`) were set the same way, from
-the same two perturbations of their own runs (the measured responses are in each reason).
+the same two perturbations of their own runs (the measured responses are in each reason), as were the
+rack-entry case's (:data:`RACK_ENTRY_TOLERANCES`).
 """
 
 from __future__ import annotations
@@ -74,7 +75,8 @@ class RegressionCase:
         Base scenario, a path relative to the source tree (``scenarios/...toml``); empty: the default scenario.
     kind
         Which quantities are stored: ``steady`` (key scalars and eigenfrequencies), ``braking``
-        (:func:`braking_quantities`) or ``gradient`` (:func:`gradient_quantities`).
+        (:func:`braking_quantities`), ``gradient`` (:func:`gradient_quantities`) or ``rack_entry``
+        (:func:`rack_entry_quantities`).
     """
 
     name: str
@@ -115,10 +117,11 @@ class RegressionCase:
 
     def tolerances(self) -> dict[str, tuple[float, float, str]]:
         """Quantity -> (rtol, atol, why) of the case's kind."""
-        return {"steady": TOLERANCES, "braking": BRAKING_TOLERANCES, "gradient": GRADIENT_TOLERANCES}[self.kind]
+        return {"steady": TOLERANCES, "braking": BRAKING_TOLERANCES, "gradient": GRADIENT_TOLERANCES,
+                "rack_entry": RACK_ENTRY_TOLERANCES}[self.kind]
 
 
-#: the reference runs (the steady ones about 0.7 s simulated, 10-15 s wall each; the scenario ones 2.4 and 3.1 s
+#: the reference runs (the steady ones about 0.7 s simulated, 10-15 s wall each; the scenario ones 2.4, 3.1 and 1.9 s
 #: simulated, 20-40 s wall each on a loaded 2-core machine)
 CASES: tuple[RegressionCase, ...] = (
     RegressionCase("rigid_20kmh", 20.0, 0.3, SHORT, "rigid car on the 120 per mille FE track at the rated speed 20 km/h"),
@@ -133,6 +136,10 @@ CASES: tuple[RegressionCase, ...] = (
                    "120 per mille to level through the R_v = 500 m crest at 20 km/h (smooth track): the front bogie "
                    "and the pinion run 11 m into the crest",
                    scenario_file="scenarios/gradient_transition.toml", kind="gradient"),
+    RegressionCase("rack_entry", 10.0, 1.8, SHORT_FIXED,
+                   "rack entry from adhesion at 10 km/h (smooth track): the tooth rides onto a tooth top of the sprung entry "
+                   "piece, slides 1.9 m over it at 2 % overspeed, drops into a gap and hits the flank; 0.25 s after the drop",
+                   scenario_file="scenarios/rack_entry.toml", kind="rack_entry"),
 )
 
 #: quantity -> (rtol, atol, why); a value passes if |value - reference| <= atol + rtol |reference|
@@ -182,10 +189,25 @@ GRADIENT_TOLERANCES: dict[str, tuple[float, float, str]] = {
                                            "1e-10 perturbation -> 7e-15 m, +1 % car-body mass -> 9.4e-11 m"),
 }
 
+#: the rack-entry case's quantities (:func:`rack_entry_quantities`), with the responses measured as for the braking case
+RACK_ENTRY_TOLERANCES: dict[str, tuple[float, float, str]] = {
+    "peak_tooth_force_n": (1e-4, 0.0, "flank impact as the entry piece springs back under the tooth (step rate); 1e-10 "
+                                      "perturbation -> 1.8e-10, +1 % car-body mass -> 2.6e-3"),
+    "max_top_force_n": (1e-5, 0.0, "tooth-top force, F_0 + k h_w of the piece's springs plus the sliding's dynamics; 1e-10 "
+                                   "perturbation -> 3.0e-9, +1 % car-body mass -> 5.6e-4"),
+    "max_piece_deflection_m": (0.0, 1e-10, "the piece pushed down by the working depth less the top contact's compression; "
+                                           "1e-10 perturbation -> 3.5e-14 m, +1 % car-body mass -> 3.2e-6 m"),
+    "engagement_time_s": (0.0, 5e-5, "arrival plus the drift of the tooth phase to a gap at the overspeed (kinematic), on the "
+                                     "1e-4 s step grid; unchanged by both perturbations (1e-10 and +1 % car-body mass)"),
+    "adhesion_traction_n": (1e-4, 0.0, "mean adhesion torque / r_w before the arrival: G + R; 1e-10 perturbation -> 7.2e-11, "
+                                       "+1 % car-body mass -> 7.2e-3"),
+}
+
 UNITS: dict[str, str] = {"carbody_bounce_hz": "Hz", "carbody_pitch_hz": "Hz", "deceleration_m_per_s2": "m/s^2",
                          "distance_at_end_m": "m", "speed_at_end_m_per_s": "m/s", "mesh_force_mean_constant_phase_n": "N",
                          "mesh_force_peak_n": "N", "tooth_force_utilisation": "1", "climb_out_safety_min": "1",
-                         "engagement_depth_min_m": "m"}
+                         "engagement_depth_min_m": "m", "peak_tooth_force_n": "N", "max_top_force_n": "N",
+                         "max_piece_deflection_m": "m", "engagement_time_s": "s", "adhesion_traction_n": "N"}
 
 
 def reference_dir() -> Path:
@@ -299,6 +321,31 @@ def gradient_quantities(result) -> dict[str, float]:
     }
 
 
+def rack_entry_quantities(result, scenario: Scenario) -> dict[str, float]:
+    """The quantities of a rack-entry case, from ``rack_entry_json`` (:mod:`rackfem.simulation.rack_entry`) and the
+    record: the peak tooth force from the arrival on, the largest tooth-top force and piece deflection, the engagement
+    time (from the start of the running stage) and the mean adhesion traction (torque / wheel radius) from the end of the
+    run-in to the arrival.
+
+    Raises
+    ------
+    RuntimeError
+        The record has no engagement.
+    """
+    info = json.loads(result.attrs["rack_entry_json"])
+    if not info["engaged"]:
+        raise RuntimeError("rack-entry regression case: the pinion did not engage in the record")
+    t = result.time
+    before = (t >= result.attrs["run_in_s"]) & (t < info["arrival_time_s"])
+    return {
+        "peak_tooth_force_n": float(info["peak_tooth_force_n"]),
+        "max_top_force_n": float(info["max_top_force_n"]),
+        "max_piece_deflection_m": float(info["max_piece_deflection_m"]),
+        "engagement_time_s": float(info["engagement_time_s"]),
+        "adhesion_traction_n": float(np.mean(result["rack_entry_adhesion_torque"][before]) / scenario.contact.wheel_radius_m),
+    }
+
+
 def case_quantities(case: RegressionCase, result) -> dict[str, float]:
     """The stored quantities of ``case`` from its result (without the eigenfrequencies of a steady case)."""
     from rackfem.campaigns.sweep import key_scalars
@@ -307,6 +354,8 @@ def case_quantities(case: RegressionCase, result) -> dict[str, float]:
         return braking_quantities(result, case.scenario())
     if case.kind == "gradient":
         return gradient_quantities(result)
+    if case.kind == "rack_entry":
+        return rack_entry_quantities(result, case.scenario())
     return key_scalars(result)
 
 

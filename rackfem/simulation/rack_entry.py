@@ -18,9 +18,10 @@ pinion meets the rack only at the entry piece:
   mass with its wheelsets' inertia) puts an axle torque on each of ``adhesion_wheelsets`` (its
   reaction on the bogie frame); it starts at the balance ``(G + R) r_w``. After the engagement it
   holds its last torque and fades it out (half cosine) over ``handover_s``.
-* **Pinion drive** (:class:`EntryDriveSchedule`): the prescribed motor speed is ``(1 + eps) v /
-  r_p`` until the engagement, then falls (half cosine) to ``v / r_p`` over ``handover_s``; the
-  prescribed motor then carries the train through the mesh, as in a run without the entry.
+* **Pinion drive** (:class:`EntryDriveControl`): the prescribed motor speed is ``(1 + eps) v /
+  r_p`` until the engagement; then the motor rotor is freed (its inertia on the drive line) and
+  driven by a feed-forward torque rising (half cosine) to the balance ``(G + R) r_p`` over
+  ``handover_s`` plus a PI speed controller on the motor speed with the reference ``v``.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 
 from rackfem.gear.rack_entry import BEFORE_ENTRY, ON_TOOTH_TOP, RackEntryLaw
 from rackfem.simulation.coupling import DriveSchedule
+from rackfem.simulation.drive import DriveControl
 
 log = logging.getLogger(__name__)
 
@@ -53,32 +55,77 @@ def half_cosine(tau_s: float, duration_s: float) -> float:
 
 @dataclass
 class EntryDriveSchedule(DriveSchedule):
-    """The prescribed motor of the entry: ``(1 + eps g(t)) v / r_p`` with ``g = 1`` until the engagement
-    ``t_e``, then ``g = 1 - half_cosine(t - t_e, T_h)`` (no ramp at the start: ``ramp_s`` must be 0)."""
+    """The prescribed motor before the engagement: ``(1 + eps) v / r_p`` from the start of stage 2 (``ramp_s`` must be 0);
+    ``t_engaged_s`` is set by :meth:`RackEntry.advance` (state time of the engagement)."""
 
     speed_mismatch: float = 0.0
-    handover_s: float = 1.0
     t_engaged_s: float = math.inf
-
-    def _g_integral(self, t: float) -> float:
-        """``integral of g`` from the start of stage 2 to ``t`` (s)."""
-        t0, te, T = self.t_run_start_s, self.t_engaged_s, self.handover_s
-        if t <= te:
-            return t - t0
-        tau = min(t - te, T)
-        return (te - t0) + 0.5 * (tau + T / math.pi * math.sin(math.pi * tau / T))
 
     def omega(self, t: float) -> float:
         if t < self.t_run_start_s:
             return 0.0
-        g = 1.0 - half_cosine(t - self.t_engaged_s, self.handover_s) if math.isfinite(self.t_engaged_s) else 1.0
-        return self.speed_m_per_s / self.pitch_radius_m * (1.0 + self.speed_mismatch * g)
+        return self.speed_m_per_s / self.pitch_radius_m * (1.0 + self.speed_mismatch)
 
     def angle(self, t: float) -> float:
         if t <= self.t_run_start_s:
             return 0.0
-        w = self.speed_m_per_s / self.pitch_radius_m
-        return w * ((t - self.t_run_start_s) + self.speed_mismatch * self._g_integral(t))
+        return self.speed_m_per_s / self.pitch_radius_m * (1.0 + self.speed_mismatch) * (t - self.t_run_start_s)
+
+
+class EntryDriveControl(DriveControl):
+    """The pinion's motor at the entry: prescribed (:class:`EntryDriveSchedule`) until the engagement, then a free rotor
+    (:class:`~rackfem.simulation.drive.DriveControl`, inertia ``drive.motor_inertia_kg_m2``) driven by the torque
+
+        T_m = s(t) (G + R) r_p + PI(v - r_p (psi' - beta')),     s = half_cosine(t - t_e, handover_s)
+
+    the feed-forward rising as the adhesion torque fades (the two sum to the balance ``G + R``), the PI speed controller
+    of :class:`~rackfem.simulation.drive.SpeedController` (the ``drive.speed_controller_*`` gains) on the motor's own
+    speed with the reference ``v``, its integrator starting at 0. At the engagement the rotor still turns ``eps`` fast:
+    the controller brakes it (a kinematic motor would instead force the whole train to the overspeed at once)."""
+
+    def __init__(self, scenario, schedule: EntryDriveSchedule, time_step_s: float, handover_s: float):
+        from rackfem.simulation.drive import balance_tractive_force_n
+
+        super().__init__(scenario, schedule, time_step_s)
+        self.handover_s = float(handover_s)
+        self.feed_forward_n_m = balance_tractive_force_n(scenario, schedule.speed_m_per_s) * self.r_p
+        self.speed_ref_m_per_s = float(schedule.speed_m_per_s)
+
+    def advance(self, coupling, mbs, t_end_of_step: float) -> float:
+        """Free the rotor at the engagement and integrate it (the backward Euler step of :meth:`DriveControl.advance`);
+        returns the rotor's inertia torque on the bogie (0 while prescribed)."""
+        t = t_end_of_step - self.h
+        te = self.schedule.t_engaged_s
+        if t < self.schedule.t_run_start_s or t < te:
+            return 0.0
+        veh = coupling.vehicle
+        sd = mbs.systemData
+        q = sd.GetODE2Coordinates(copy=False)
+        qd = sd.GetODE2Coordinates_t(copy=False)
+        si = veh.spin_index
+        pb = int(veh.ode2_index[1 + veh.layout.pinion_bogie_index]) + 4
+        phi, phi_dot = float(q[si]), float(qd[si])
+        beta, beta_dot = float(q[pb]), float(qd[pb])
+        k, c = veh.drive_stiffness_n_m_per_rad, veh.drive_damping_n_m_s_per_rad
+        if not self.free:
+            self._free_rotor(beta, beta_dot, t)
+            self.controller.start(0.0)
+            log.info("rack entry: the pinion's motor freed at t = %.4f s (feed-forward to %.0f N m over %.2f s)", t,
+                     self.feed_forward_n_m, self.handover_s)
+        h, J = self.h, self.J
+        t_drive = half_cosine(t - te, self.handover_s) * self.feed_forward_n_m + self.controller.step(
+            self.speed_ref_m_per_s, (self.psi_dot - beta_dot) * self.r_p, h)
+        phi_e = phi + h * phi_dot
+        A = J / h + k * h + c
+        rhs = J * self.psi_dot / h - k * (self.psi - phi_e - veh.drive_offset0_rad) + c * phi_dot + t_drive
+        om1 = rhs / A
+        extra = -J * (om1 - self.psi_dot) / h
+        self.psi += h * om1
+        self.psi_dot = om1
+        self.a = self.psi - (beta + h * beta_dot)
+        self.w = om1 - beta_dot
+        self.torque_n_m = t_drive
+        return extra
 
 
 class EntryPiece:
@@ -301,11 +348,13 @@ def rack_entry_json(entry: RackEntry) -> str:
     return json.dumps(entry.summary(), default=float)
 
 
-def entry_schedule(scenario, speed_m_per_s: float, pitch_radius_m: float) -> EntryDriveSchedule:
-    """The prescribed motor of a run with the entry (stage 2 not yet started)."""
+def entry_drive(scenario, speed_m_per_s: float, pitch_radius_m: float) -> EntryDriveControl:
+    """The pinion's drive of a run with the entry (stage 2 not yet started): :class:`EntryDriveControl` around its
+    :class:`EntryDriveSchedule`."""
     e = scenario.rack_entry
-    return EntryDriveSchedule(t_run_start_s=math.inf, speed_m_per_s=speed_m_per_s, pitch_radius_m=pitch_radius_m, ramp_s=0.0,
-                              speed_mismatch=e.speed_mismatch, handover_s=e.handover_s)
+    schedule = EntryDriveSchedule(t_run_start_s=math.inf, speed_m_per_s=speed_m_per_s, pitch_radius_m=pitch_radius_m, ramp_s=0.0,
+                                  speed_mismatch=e.speed_mismatch)
+    return EntryDriveControl(scenario, schedule, scenario.solver.time_step_s, e.handover_s)
 
 
 def build_rack_entry(scenario, vehicle, mesh, schedule: EntryDriveSchedule) -> RackEntry | None:

@@ -165,10 +165,10 @@ def build_system(scenario: Scenario, speed_m_per_s: float, excitation_length_m: 
                                                   static_wheel_load_n=static_wheel_load_n(scenario))
     rack_entry = None
     if scenario.rack_entry.enabled:  # the rack entry: the pinion meets the rack at the entry piece (rackfem.simulation.rack_entry)
-        from rackfem.simulation.rack_entry import build_rack_entry, entry_schedule
+        from rackfem.simulation.rack_entry import build_rack_entry, entry_drive
 
-        drive = entry_schedule(scenario, speed_m_per_s, layout.pinion_pitch_radius_m)
-        rack_entry = build_rack_entry(scenario, vehicle, meshes[0], drive)
+        drive = entry_drive(scenario, speed_m_per_s, layout.pinion_pitch_radius_m)
+        rack_entry = build_rack_entry(scenario, vehicle, meshes[0], drive.schedule)
         rack_entry.piece.add_to_mbs(mbs)
     else:
         drive = DriveSchedule(t_run_start_s=math.inf, speed_m_per_s=speed_m_per_s,

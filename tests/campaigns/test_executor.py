@@ -276,13 +276,14 @@ def test_regression_simulations_match_the_references():
 
 @pytest.mark.slow
 def test_scenario_regression_simulations_match_the_references():
-    """The cases of the scenario files (brake_downhill: 3.1 s simulated; gradient_transition: 2.4 s;
-    together 75 s of wall in parallel at load 4 on 2 cores) within the tolerances stored in tests/regression/*.json."""
+    """The cases of the scenario files (brake_downhill: 3.1 s simulated; gradient_transition: 2.4 s; rack_entry: 1.9 s;
+    the first two together 75 s of wall in parallel at load 4 on 2 cores) within the tolerances stored in
+    tests/regression/*.json."""
     from rackfem.campaigns.regress import CASES, format_checks, run_regression
 
     checks = run_regression([c.name for c in CASES if c.kind != "steady"])
     print(format_checks(checks))
-    assert {c.case for c in checks} == {"brake_downhill", "gradient_transition"}
+    assert {c.case for c in checks} == {"brake_downhill", "gradient_transition", "rack_entry"}
     assert all(c.ok for c in checks), format_checks(checks)
 
 

@@ -136,12 +136,12 @@ def _exercise(tmp_path: Path) -> None:
 
     build_drive(apply_overrides(base, {"drive": {"mode": "speed_control"}}, "test"), DriveSchedule(0.0, 5.0, 0.35, 0.0), 1e-4)
     from rackfem.gear.mesh_force import PinionRackMesh
-    from rackfem.simulation.rack_entry import build_rack_entry, entry_schedule
+    from rackfem.simulation.rack_entry import build_rack_entry, entry_drive
     from rackfem.vehicle.topology import VehicleTopology as _Topology
 
     entry = apply_overrides(base, {"rack_entry": {"enabled": True}}, "test")  # the rack entry's model (built, not run: slow tier)
     build_rack_entry(entry, type("V", (), {"topology": _Topology.from_scenario(entry)})(),
-                     PinionRackMesh.from_parameters(entry.rack, entry.vehicle), entry_schedule(entry, 5.0, 0.35))
+                     PinionRackMesh.from_parameters(entry.rack, entry.vehicle), entry_drive(entry, 5.0, 0.35).schedule)
 
     csv = tmp_path / "profile.csv"
     x = np.linspace(0.0, 80.0, 801)

@@ -108,16 +108,24 @@ def test_entry_within_the_run_in_is_refused():
     assert err.value.key == "rack_entry.entry_chainage_m"
 
 
-def test_entry_drive_schedule_angle_is_the_integral_of_its_speed():
-    """The prescribed motor angle is the integral of its speed through the engagement and the handover: Simpson's rule
-    on 2000 intervals against the closed form, relative 1e-9 (Simpson's error for the half cosine, (pi / T)^4 h^4 / 180)."""
-    from rackfem.simulation.rack_entry import EntryDriveSchedule
+def test_handover_torques_sum_to_the_balance():
+    """Before the engagement the adhesion controller at the reference speed holds its preset balance torque (G + R) r_w;
+    after it the adhesion torque fades as the motor's feed-forward rises: wheels plus pinion carry G + R at every
+    instant (round-off, rel 1e-12). The prescribed motor runs eps fast."""
+    from rackfem.simulation.rack_entry import AdhesionDrive, entry_drive, half_cosine
 
-    sch = EntryDriveSchedule(t_run_start_s=0.1, speed_m_per_s=5.0, pitch_radius_m=0.35, ramp_s=0.0, speed_mismatch=0.02,
-                             handover_s=1.0, t_engaged_s=0.6)
-    ts = np.linspace(0.1, 2.5, 2001)
-    w = np.array([sch.omega(x) for x in ts])
-    h = ts[1] - ts[0]
-    simpson = h / 3.0 * (w[0] + w[-1] + 4.0 * w[1:-1:2].sum() + 2.0 * w[2:-1:2].sum())
-    assert sch.angle(2.5) == pytest.approx(simpson, rel=1e-9)
-    assert sch.omega(0.5) == pytest.approx(1.02 * 5.0 / 0.35, rel=1e-15) and sch.omega(2.0) == pytest.approx(5.0 / 0.35, rel=1e-15)
+    s = apply_overrides(default_scenario(), {"rack_entry": {"enabled": True}}, "test")
+    balance = balance_tractive_force_n(s, SPEED)
+    r_w = s.contact.wheel_radius_m
+    drive = entry_drive(s, SPEED, 0.35014087480216977)
+    drive.t_run_start_s = 0.0
+    assert drive.omega(0.5) == pytest.approx(1.02 * SPEED / drive.r_p, rel=1e-15)
+    assert drive.angle(0.5) == pytest.approx(0.5 * 1.02 * SPEED / drive.r_p, rel=1e-15)
+    adhesion = AdhesionDrive(1.0e5, 2.0e5, [3], [1], s.rack_entry.handover_s)
+    adhesion.start(balance * r_w, SPEED)
+    t_e, h = 1.0, 1.0e-4
+    for t in np.arange(0.0, t_e, 0.1):
+        assert adhesion.step(SPEED, h, t, t_e) == pytest.approx(balance * r_w, rel=1e-12)
+    for t in np.linspace(t_e, t_e + s.rack_entry.handover_s + 0.5, 11):
+        total = adhesion.step(SPEED, h, t, t_e) / r_w + half_cosine(t - t_e, drive.handover_s) * drive.feed_forward_n_m / drive.r_p
+        assert total == pytest.approx(balance, rel=1e-12)
