@@ -50,11 +50,11 @@ from rackfem.gear.mesh_force import SEPARATED, MeshForce, PinionRackMesh
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["ENGAGED_DEPTH_FRACTION", "RAMP_CLEARANCE_M", "BEFORE_ENTRY", "IN_GAP", "ON_TOOTH_TOP", "EntryContact", "RackEntryLaw", "tooth_drop_distance_m",
-           "drop_distance_m"]
+__all__ = ["ENGAGED_DEPTH_FRACTION", "RAMP_CLEARANCE_M", "BEFORE_ENTRY", "IN_GAP", "ON_TOOTH_TOP", "EntryContact", "RackEntryLaw",
+           "tooth_drop_distance_m", "drop_distance_m"]
 
-#: fraction of the working depth that counts as engaged: 90 % leaves 1.5 contact ratio's worth of
-#: flank (the contact ratio falls to 1 only at 66 % of the depth, rackfem.analysis.rack_safety)
+#: fraction of the working depth that counts as engaged: the tooth is in a gap and the piece nearly back on its
+#: stop (the contact ratio of the Strub pair falls to 1 only at 66 % of the depth, rackfem.analysis.rack_safety)
 ENGAGED_DEPTH_FRACTION = 0.9
 
 #: the piece's front sits this far below the pinion tip circle (m): the pinion, sunk on the track with its

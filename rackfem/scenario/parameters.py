@@ -791,9 +791,9 @@ class RackEntryParameters:
                                   "tooth on a tooth top slides off within the piece (1 % would need 3.9 m)", low=-0.1,
                                   high=0.1, doc="relative pinion overspeed before the engagement (omega r_p / v - 1)")
     handover_s: float = param(3.0, "s", "rackfem: the load path changes from the four wheelsets to the pinion's wheelset, which "
-                              "excites the train's surge on its drive chain (about 2 Hz, 3 % damping, measured); over 3 s (6 "
-                              "periods) the fade is quasi-static: the mean mesh force 1 s after it lies within 0.05 % of the "
-                              "balance (G + R) / cos(alpha), against up to 1.8 % after a 1 s fade (measured, 20 km/h)",
+                              "excites the train's surge on its links (about 2 Hz, 3 % damping, measured); over 3 s (6 "
+                              "periods) the fade is quasi-static: the mean tooth force 0.2-1.2 s after it lies within 0.11 % of "
+                              "the balance (G + R) / cos(alpha), 0.41 % after a 1 s fade (measured, 20 km/h, matched entry)",
                               **POS, doc="time over which the adhesion torque fades out and the motor synchronises")
     adhesion_wheelsets: list = param([1, 2, 3, 4], "-", "assumption: every wheelset driven by adhesion, as on a mixed "
                                      "adhesion-rack railcar; the friction used on 120 per mille is then (G + R) / (M g cos) = 0.12 "

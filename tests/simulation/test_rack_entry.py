@@ -31,11 +31,12 @@ def test_matched_entry_hands_the_traction_over_to_the_pinion():
 
     * before the arrival: no tooth force; the mean adhesion torque / r_w and the mean sum of the wheels' longitudinal
       forces equal G + R within 1 % (the window holds about one period of the train's 2 Hz surge on its links, whose
-      amplitude is about 1.5 % of the balance: its mean over the window stays well within 1 %);
+      amplitude is about 1.5 % of the balance: its mean over the window stays well within 1 %; measured 0.06 % and
+      0.13 %);
     * during the handover the pinion and the wheels together carry G + R: the 0.2 s mean of F_mesh cos(alpha) plus
-      the adhesion torque / r_w within 5 % (the surge's inertia force, measured up to 2.6 %), and the 0.2 s mean of
+      the adhesion torque / r_w within 5 % (the surge's inertia force, measured up to 1.4 %), and the 0.2 s mean of
       the mesh force never exceeds its final value by more than 2 % (no overshoot; measured 0.4 %);
-    * after the handover the mean normal tooth force over 1 s equals (G + R) / cos(alpha) within 1 % (measured 0.05 %).
+    * after the handover the mean normal tooth force over 1 s equals (G + R) / cos(alpha) within 1 % (measured 0.11 %).
     """
     from rackfem.simulation.run import run_two_stage
 
