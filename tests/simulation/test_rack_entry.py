@@ -130,3 +130,24 @@ def test_handover_torques_sum_to_the_balance():
     for t in np.linspace(t_e, t_e + s.rack_entry.handover_s + 0.5, 11):
         total = adhesion.step(SPEED, h, t, t_e) / r_w + half_cosine(t - t_e, drive.handover_s) * drive.feed_forward_n_m / drive.r_p
         assert total == pytest.approx(balance, rel=1e-12)
+
+
+def test_disabled_entry_leaves_the_run_bit_identical():
+    """With ``rack_entry.enabled = false`` the other rack-entry keys do nothing: a short default run with every one of
+    them changed is bit-identical to the default run (exact equality of every signal), and the system has no entry
+    piece (about 12 s). The default run itself was compared with the model before the entry: all 64 signals of a
+    0.15 s run bit-identical (docs/model.md, "Rack entry")."""
+    from rackfem.simulation.run import run_two_stage
+
+    short = {"solver": {"run_in_s": 0.02}}
+    base = apply_overrides(default_scenario(), short, "test")
+    other = apply_overrides(base, {"rack_entry": {"entry_chainage_m": 0.01, "piece_length_m": 9.0, "ramp_length_m": 0.2,
+                                                  "piece_mass_kg": 1.0, "spring_stiffness_n_per_m": 1.0, "spring_preload_n": 0.0,
+                                                  "phase_offset": 0.3, "speed_mismatch": -0.05, "handover_s": 0.1,
+                                                  "adhesion_wheelsets": [2]}}, "test")
+    a = run_two_stage(base, SPEED, duration_s=0.03)
+    b = run_two_stage(other, SPEED, duration_s=0.03)
+    assert "rack_entry_json" not in a.attrs and "rack_entry_piece_deflection" not in a.signals
+    assert a.signals.keys() == b.signals.keys()
+    for name in a.signals:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
