@@ -807,8 +807,8 @@ class RackEntryParameters:
         ScenarioError
             Naming the key: a ramp not shorter than the piece, unknown or repeated adhesion wheelsets,
             a tooth phase that cannot reach a gap within the piece, or a model the entry does not
-            support (linearised coupling, a pinion on the bogie or two pinions, a flexible pinion, a
-            controlled drive or emergency brake, a plan with curves).
+            support (linearised coupling, a pinion on the bogie or two pinions, a flexible pinion or
+            wheelsets, a controlled drive or emergency brake, a plan with curves).
         """
         if not self.enabled:
             return
@@ -826,11 +826,13 @@ class RackEntryParameters:
              "line: it needs 'wheelset'"),
             (scenario.vehicle.pinion_count != 1, "vehicle.pinion_count", "the entry is modelled for one pinion"),
             (scenario.flex.pinion != "rigid", "flex.pinion", "the entry is modelled for a rigid pinion"),
+            (scenario.flex.wheelsets != "rigid", "flex.wheelsets", "the adhesion drive's axle torques are applied to rigid "
+             "wheelsets"),
             (scenario.drive.mode != "prescribed_speed", "drive.mode", "the entry prescribes the motor speed ('prescribed_speed')"),
             (math.isfinite(scenario.drive.emergency_brake_start_s) or math.isfinite(scenario.drive.emergency_brake_start_distance_m),
              "drive.emergency_brake_start_s", "no emergency brake with the entry"),
-            (any(str(row.get("type", "")) not in ("gradient", "vertical_curve", "straight") for row in scenario.track.alignment),
-             "track.alignment", "the entry is modelled on straight track (gradients and vertical curves allowed)"),
+            (_curved_plan(scenario, origin), "track.alignment_file" if scenario.track.alignment_file else "track.alignment",
+             "the entry is modelled on straight track (gradients and vertical curves allowed)"),
         )
         for bad, key, why in unsupported:
             if bad:
@@ -844,6 +846,15 @@ class RackEntryParameters:
                                 f"piece's start at a speed mismatch of {self.speed_mismatch:g}; the piece ({self.piece_length_m:g} m) "
                                 f"must leave 0.5 m after it: raise rack_entry.speed_mismatch or the piece length", origin,
                                 "rack_entry.speed_mismatch")
+
+
+
+def _curved_plan(scenario: "Scenario", origin: str | None) -> bool:
+    """Whether the scenario's plan (``track.alignment`` or ``track.alignment_file``) has a curve, a transition or cant."""
+    from rackfem.track.alignment import alignment_from_scenario
+
+    return any(p.curvature_start_per_m or p.curvature_end_per_m or p.cant_start_m or p.cant_end_m
+               for p in alignment_from_scenario(scenario, origin).plan)
 
 
 SECTIONS: dict[str, type] = {

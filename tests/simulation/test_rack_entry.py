@@ -88,12 +88,13 @@ def test_bad_entry_inputs_name_the_key(overrides, key):
     ({"solver": {"coupling": "linearised"}}, "solver.coupling"),
     ({"vehicle": {"pinion_count": 2}}, "vehicle.pinion_count"),
     ({"drive": {"mode": "speed_control"}}, "drive.mode"),
+    ({"flex": {"wheelsets": "flexible"}}, "flex.wheelsets"),
     ({"track": {"alignment": [{"type": "straight", "length_m": 10.0}, {"type": "curve", "radius_m": 300.0, "length_m": 50.0}]}},
      "track.alignment"),
 ])
 def test_unsupported_models_with_the_entry_name_the_key(overrides, key):
-    """The entry is modelled with the staggered coupling, one rigid pinion on a wheelset, the prescribed motor and a
-    straight plan: anything else is refused, naming the key."""
+    """The entry is modelled with the staggered coupling, one rigid pinion on a wheelset, rigid wheelsets, the prescribed
+    motor and a straight plan: anything else is refused, naming the key."""
     with pytest.raises(ScenarioError) as err:
         apply_overrides(default_scenario(), {"rack_entry": {"enabled": True}, **overrides}, "bad.toml")
     assert err.value.key == key
