@@ -243,6 +243,7 @@ class RackEntry:
         self.x_arrival_m = math.nan
         self.peak_tooth_force_n = 0.0   # largest flank (tooth) force from the arrival on, at the step rate
         self.t_peak_s = math.nan
+        self._left_on_top = False
         self._rows: list[tuple] = []
 
     # ------------------------------------------------------------------ life cycle
@@ -289,7 +290,8 @@ class RackEntry:
         if out.mesh.normal_force_N > self.peak_tooth_force_n:
             self.peak_tooth_force_n, self.t_peak_s = float(out.mesh.normal_force_N), t
         self.region, self.depth_m, self.top_force_n = out.region, out.depth_m, out.top_force_N
-        if out.region == ON_TOOTH_TOP and not out.on_piece and out.top_force_N > 0.0:
+        if out.region == ON_TOOTH_TOP and not out.on_piece and out.top_force_N > 0.0 and not self._left_on_top:
+            self._left_on_top = True  # the fixed rack cannot yield: the tooth-top force is the full overlap's (warned once)
             log.warning("rack entry: the pinion left the piece on a tooth top at t = %.4f s", t)
         return out
 
