@@ -89,3 +89,30 @@ def test_gradient_transition_script(tmp_path):
     assert s["climb_out"]["passed"] and s["engagement"]["available"] and s["tooth_force"]["passed"]
     assert numbers["engagement_depth_min_m"] == pytest.approx(s["engagement"]["depth_min_m"], abs=1e-12)
     assert (tmp_path / "report.png").stat().st_size > 10_000
+
+
+def test_tightest_curve_script(tmp_path):
+    """The tightest-curve scenario, shortened to 1 s (the flanges hold the wheelsets from the start; the car body
+    still swings laterally at its 1 Hz mode). Newton's law across the track over the last 0.5 s: the sum of the
+    lateral wheel forces is the car body's mass times its recorded lateral acceleration plus the other bodies'
+    mass times the closed-form a_q = v_h^2 cos(phi) / R - g cos(theta) sin(phi) (their own lateral accelerations
+    are small with the wheelsets at the flanges), within 1 % of M a_q (measured 0.08 %); normal to it the wheel
+    forces and the mesh's F_z are M (g cos(theta) cos(phi) + v_h^2 sin(phi) / R) within 0.2 % (measured 0.03 %;
+    the gradient case's wheel loads agree to 0.1 %). The leading wheelset runs against the outer rail's flange
+    (displaced beyond the flange clearance), the Y/Q of the report are the EN 14363 ones of rack_safety, the
+    radius respects the line's minimum and the report figure is written."""
+    from rackfem.scenario import load_scenario
+
+    run_script("tightest_curve.py", tmp_path, "--duration", "1.0")
+    numbers = json.loads((tmp_path / "numbers.json").read_text())
+    scenario = load_scenario(SCENARIOS / "tightest_curve.toml")
+    assert numbers["speed_kmh"] == 30.0 and numbers["radius_m"] >= scenario.track.min_curve_radius_m
+    assert numbers["cant_m"] <= scenario.track.max_cant_m
+    assert abs(numbers["lateral_balance_rel_deviation"]) < 0.01
+    assert abs(numbers["normal_balance_rel_deviation"]) < 2e-3
+    assert numbers["wheelset_lateral_steady_m"][0] < -numbers["flange_clearance_m"]
+    assert {"wheelset": 1, "wheel": 2, "rail": "right (outer)"} in numbers["flange_contact"]
+    s = numbers["rack_safety"]
+    assert numbers["y_over_q_2m_max_abs_per_wheel"] == pytest.approx(s["y_over_q"]["max_abs_per_wheel"], rel=1e-9)
+    assert numbers["nadal_limit"] == pytest.approx(s["y_over_q"]["nadal_limit"])
+    assert (tmp_path / "report.png").stat().st_size > 10_000

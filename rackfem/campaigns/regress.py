@@ -4,7 +4,8 @@ Each :class:`RegressionCase` is a short two-stage run of the default scenario or
 of ``scenarios/``, with overrides. A ``steady`` case stores its key scalars
 (:func:`rackfem.campaigns.sweep.key_scalars`) and the car-body bounce and pitch eigenfrequencies of
 the vehicle (:func:`vehicle_eigenfrequencies`); a ``braking`` case the quantities of
-:func:`braking_quantities`, a ``gradient`` case those of :func:`gradient_quantities`. They are
+:func:`braking_quantities`, a ``gradient`` case those of :func:`gradient_quantities`, a ``curve`` case those of
+:func:`curve_quantities`. They are
 stored in ``tests/regression/<case>.json`` with a tolerance per quantity and the reason for it.
 :func:`run_regression` computes the cases afresh and compares (``rackfem regress``), or rewrites
 the references (``rackfem regress --update --reason "..."``).
@@ -74,7 +75,7 @@ class RegressionCase:
         Base scenario, a path relative to the source tree (``scenarios/...toml``); empty: the default scenario.
     kind
         Which quantities are stored: ``steady`` (key scalars and eigenfrequencies), ``braking``
-        (:func:`braking_quantities`) or ``gradient`` (:func:`gradient_quantities`).
+        (:func:`braking_quantities`), ``gradient`` (:func:`gradient_quantities`) or ``curve`` (:func:`curve_quantities`).
     """
 
     name: str
@@ -115,10 +116,11 @@ class RegressionCase:
 
     def tolerances(self) -> dict[str, tuple[float, float, str]]:
         """Quantity -> (rtol, atol, why) of the case's kind."""
-        return {"steady": TOLERANCES, "braking": BRAKING_TOLERANCES, "gradient": GRADIENT_TOLERANCES}[self.kind]
+        return {"steady": TOLERANCES, "braking": BRAKING_TOLERANCES, "gradient": GRADIENT_TOLERANCES,
+                "curve": CURVE_TOLERANCES}[self.kind]
 
 
-#: the reference runs (the steady ones about 0.7 s simulated, 10-15 s wall each; the scenario ones 2.4 and 3.1 s
+#: the reference runs (the steady ones about 0.7 s simulated, 10-15 s wall each; the scenario ones 2.4, 3.1 and 2.5 s
 #: simulated, 20-40 s wall each on a loaded 2-core machine)
 CASES: tuple[RegressionCase, ...] = (
     RegressionCase("rigid_20kmh", 20.0, 0.3, SHORT, "rigid car on the 120 per mille FE track at the rated speed 20 km/h"),
@@ -133,6 +135,10 @@ CASES: tuple[RegressionCase, ...] = (
                    "120 per mille to level through the R_v = 500 m crest at 20 km/h (smooth track): the front bogie "
                    "and the pinion run 11 m into the crest",
                    scenario_file="scenarios/gradient_transition.toml", kind="gradient"),
+    RegressionCase("tightest_curve", 30.0, 1.5, SHORT_FIXED,
+                   "the line's tightest curve at the limit speed (scenarios/tightest_curve.toml, smooth track): steady "
+                   "curving with flange contact on the 120 per mille climb",
+                   scenario_file="scenarios/tightest_curve.toml", kind="curve"),
 )
 
 #: quantity -> (rtol, atol, why); a value passes if |value - reference| <= atol + rtol |reference|
@@ -182,10 +188,27 @@ GRADIENT_TOLERANCES: dict[str, tuple[float, float, str]] = {
                                            "1e-10 perturbation -> 7e-15 m, +1 % car-body mass -> 9.4e-11 m"),
 }
 
+#: the curve case's quantities (:func:`curve_quantities`), with the responses measured as for the braking case
+CURVE_TOLERANCES: dict[str, tuple[float, float, str]] = {
+    "mesh_force_mean_n": (1e-4, 0.0, "M g sin(theta) / cos(alpha) plus running resistance; 1e-10 perturbation -> 6.8e-11, "
+                                     "+1 % car-body mass -> 7.1e-3"),
+    "y_over_q_2m_max": (1e-4, 0.0, "the flanging wheel's largest EN 14363 2 m mean; 1e-10 perturbation -> 2.3e-11, "
+                                   "+1 % car-body mass -> 2.4e-3"),
+    "wheelset_1_lateral_m": (1e-4, 0.0, "the leading wheelset against its flange, mean of the last 0.5 s; 1e-10 "
+                                        "perturbation -> 5.0e-12, +1 % car-body mass -> 5.9e-4"),
+    "wheelset_1_yaw_rad": (5e-5, 0.0, "the leading wheelset's angle of attack, mean of the last 0.5 s; 1e-10 perturbation "
+                                      "-> 1.6e-12, +1 % car-body mass -> 2.2e-4"),
+    "carbody_acc_y_mean_m_per_s2": (1e-4, 0.0, "the curve's a_q plus the car body's lateral swing, mean of the last 0.5 s; "
+                                                "1e-10 perturbation -> 2.9e-11, +1 % car-body mass -> 9.0e-4"),
+    "climb_out_safety_min": (1e-5, 0.0, "hold-down over lifting force of the pinion; 1e-10 perturbation -> 2.1e-11, "
+                                        "+1 % car-body mass -> 1.3e-3"),
+}
+
 UNITS: dict[str, str] = {"carbody_bounce_hz": "Hz", "carbody_pitch_hz": "Hz", "deceleration_m_per_s2": "m/s^2",
                          "distance_at_end_m": "m", "speed_at_end_m_per_s": "m/s", "mesh_force_mean_constant_phase_n": "N",
                          "mesh_force_peak_n": "N", "tooth_force_utilisation": "1", "climb_out_safety_min": "1",
-                         "engagement_depth_min_m": "m"}
+                         "engagement_depth_min_m": "m", "y_over_q_2m_max": "1", "wheelset_1_lateral_m": "m",
+                         "wheelset_1_yaw_rad": "rad", "carbody_acc_y_mean_m_per_s2": "m/s^2"}
 
 
 def reference_dir() -> Path:
@@ -299,6 +322,25 @@ def gradient_quantities(result) -> dict[str, float]:
     }
 
 
+def curve_quantities(result) -> dict[str, float]:
+    """The quantities of a curve case: ``mesh_force_mean_n`` over the record after the run-in, ``y_over_q_2m_max``
+    and ``climb_out_safety_min`` from ``rack_safety_json`` (:mod:`rackfem.analysis.rack_safety`: the largest EN 14363
+    2 m mean of Y/Q over the wheels, the pinion's smallest climb-out safety), and the means over the record's last
+    0.5 s of the leading wheelset's lateral displacement and yaw and of the car body's lateral acceleration."""
+    steady = result.steady()
+    safety = json.loads(result.attrs["rack_safety_json"])
+    t = np.asarray(result.time, dtype=float)
+    late = t >= t[-1] - 0.5
+    return {
+        "mesh_force_mean_n": float(np.mean(steady["pinion_mesh_force"])),
+        "y_over_q_2m_max": float(safety["y_over_q"]["max_abs"]),
+        "wheelset_1_lateral_m": float(np.mean(np.asarray(result["wheelset_1_lateral_displacement"])[late])),
+        "wheelset_1_yaw_rad": float(np.mean(np.asarray(result["wheelset_1_yaw"])[late])),
+        "carbody_acc_y_mean_m_per_s2": float(np.mean(np.asarray(result["carbody_acc_y"])[late])),
+        "climb_out_safety_min": float(safety["climb_out"]["safety_min"]),
+    }
+
+
 def case_quantities(case: RegressionCase, result) -> dict[str, float]:
     """The stored quantities of ``case`` from its result (without the eigenfrequencies of a steady case)."""
     from rackfem.campaigns.sweep import key_scalars
@@ -307,6 +349,8 @@ def case_quantities(case: RegressionCase, result) -> dict[str, float]:
         return braking_quantities(result, case.scenario())
     if case.kind == "gradient":
         return gradient_quantities(result)
+    if case.kind == "curve":
+        return curve_quantities(result)
     return key_scalars(result)
 
 

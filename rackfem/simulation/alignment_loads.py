@@ -196,6 +196,42 @@ class ProfileLoads:
                 mbs.SetObjectParameter(conn, "offset", list(off))
         log.info("curve: R = %.1f m, suspension offsets set (versine of the car body's bogies %.4f m)", 1.0 / k,
                  0.5 * k * max((ref[link.lower, 0] - ref[link.upper, 0]) ** 2 for link in topo.links_of("secondary")))
+        self.place_on_chords(mbs, vehicle)
+
+    def place_on_chords(self, mbs, vehicle) -> None:
+        """Start every sprung body at its chord position: the lateral displacement (relative to the track at its
+        own chainage) at which its suspension springs carry no lateral force when its lower bodies follow the
+        track, ``y_U = mean over its links (y_L + kappa x^2 / 2)``, bottom-up (wheelsets at 0; a bogie at the
+        versine of its wheelsets, ``kappa (w / 2)^2 / 2``; the car body at its bogies' plus theirs); a pinion
+        moves with its carrier, a secondary damper's point (:func:`rackfem.vehicle.builder.add_maxwell_damper`) with the
+        body of its bush. In tight curves these are large (R = 60 m: 12 mm for the bogies, 0.42 m for the
+        car body over its 14 m bogie spacing), far beyond the static Newton's 2 mm step limit
+        (:mod:`rackfem.simulation.statics`) and, from the straight start, a lateral swing of the car body that
+        the dynamic settle cannot damp out. Initial and current configuration (the model is assembled)."""
+        import exudyn as exu
+
+        k = self.plan_curvature_per_m
+        topo = vehicle.topology
+        ref = topo.positions_m()
+        y = np.zeros(len(topo.bodies))
+        for kind in ("primary", "secondary"):
+            links = topo.links_of(kind)
+            for upper in sorted({link.upper for link in links}):
+                mine = [link for link in links if link.upper == upper]
+                y[upper] = float(np.mean([y[link.lower] + 0.5 * k * (ref[link.lower, 0] - ref[upper, 0]) ** 2 for link in mine]))
+        for p in topo.pinions:
+            y[p.body] = y[p.carrier]
+        sd = mbs.systemData
+        idx = list(vehicle.ode2_index + 1)  # the lateral coordinate of every body's node
+        dy = list(y)
+        for link, node in zip(topo.links_of("secondary"), vehicle.damper_nodes):  # a damper's point: on its bush's body
+            idx.append(mbs.GetNodeODE2Index(node) + 1)
+            dy.append(y[link.upper])
+        for config in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
+            q = np.array(sd.GetODE2Coordinates(config))
+            q[idx] += dy
+            sd.SetODE2Coordinates(q, config)
+        log.info("curve: bodies started on their chords, lateral %s mm", np.array2string(1e3 * y, precision=1))
 
 
 def profile_loads_for(scenario, topology, extent_m: float) -> ProfileLoads | None:

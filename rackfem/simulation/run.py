@@ -93,11 +93,14 @@ def _solve(system: TrainTrackSystem, scenario: Scenario, t0: float, t1: float) -
 
 
 def load_balance_residual(system: TrainTrackSystem) -> float:
-    """Relative residual |sum N + sum F_mesh,z - M g cos(theta)| / (M g cos(theta)) at the current state
-    (the sums over the wheels and the pinions)."""
+    """Relative residual |sum N + sum F_mesh,z - M g cos(theta) cos(phi)| / (M g cos(theta) cos(phi)) at the current
+    state (the sums over the wheels and the pinions; phi the cant angle of a steady curve, else 0)."""
     st = system.coupling.state
     v = system.scenario.vehicle
     mgc = v.total_mass_kg * GRAVITY_M_PER_S2 * math.cos(system.scenario.track.gradient_rad)
+    pl = system.coupling.profile_loads
+    if pl is not None and pl.curved:  # at rest on a cant: the rails carry M g cos(theta) cos(phi) normal to the track plane
+        mgc *= pl.cos_phi
     return abs(float(np.sum(st.wheel_normal_n)) + float(np.sum(st.pinion_mesh_fz_n)) - mgc) / mgc
 
 

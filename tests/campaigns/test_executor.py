@@ -277,12 +277,13 @@ def test_regression_simulations_match_the_references():
 @pytest.mark.slow
 def test_scenario_regression_simulations_match_the_references():
     """The cases of the scenario files (brake_downhill: 3.1 s simulated; gradient_transition: 2.4 s;
-    together 75 s of wall in parallel at load 4 on 2 cores) within the tolerances stored in tests/regression/*.json."""
+    together 75 s of wall in parallel at load 4 on 2 cores; tightest_curve: 2.5 s, 25 s of wall alone at load 1.7)
+    within the tolerances stored in tests/regression/*.json."""
     from rackfem.campaigns.regress import CASES, format_checks, run_regression
 
     checks = run_regression([c.name for c in CASES if c.kind != "steady"])
     print(format_checks(checks))
-    assert {c.case for c in checks} == {"brake_downhill", "gradient_transition"}
+    assert {c.case for c in checks} == {"brake_downhill", "gradient_transition", "tightest_curve"}
     assert all(c.ok for c in checks), format_checks(checks)
 
 
