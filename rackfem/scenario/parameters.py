@@ -173,7 +173,7 @@ class TrackParameters:
                             doc="plan and profile segments ([[track.alignment]]: type = straight | transition | curve | "
                                 "gradient | vertical_curve, length_m, radius_m, cant_m, gauge_widening_m, gradient_permille, ...); "
                                 "validated; the profile sets the gravity along the run (docs/model.md, 'Gradient changes'), "
-                                "the plan: one steady curve under the run (docs/model.md, 'Curves'), no transitions yet")
+                                "the plan: steady curves, transitions and curve entries (docs/model.md, 'Curves', 'Curve transitions')")
     alignment_file: str = param("", "", "rackfem: none", path=True,
                                 doc="the alignment as a CSV file: a header of the same keys with start_m, one segment per line")
     min_curve_radius_m: float = param(60.0, "m", "assumption: the order of the tightest curves of metre-gauge mountain rack "

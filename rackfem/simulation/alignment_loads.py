@@ -25,7 +25,13 @@ track-following (straightened) coordinates: the bodies carry the lateral and nor
 centripetal acceleration and of gravity in the canted track frame (:meth:`ProfileLoads.curve_loads`),
 the suspension connectors get the curve's kinematic offsets (:meth:`ProfileLoads.set_suspension_offsets`)
 and the contact kinematics the track's yaw rate and the gauge widening
-(:meth:`ProfileLoads.add_curving_kinematics`). Transitions are refused (:func:`profile_loads_for`).
+(:meth:`ProfileLoads.add_curving_kinematics`).
+
+Transitions and curve entries (docs/model.md, "Curve transitions"): every body carries the loads of the curvature
+and cant at its own chainage, every wheel the track's yaw rate and gauge widening at its own, and the suspension
+offsets follow the bodies' chainages per step (:meth:`ProfileLoads.update_suspension_offsets`): the relative
+lateral position and yaw of the track between a link's bodies from the clothoid's exact plan positions, and their
+relative roll on a cant ramp, the track twist (:meth:`ProfileLoads.suspension_deltas`).
 
 Not modelled (docs/model.md, "Gradient changes"): the vertical-curve geometry between bodies at
 different chainages (the chord/versine offsets: the track stays straight in the model, so a car
@@ -91,6 +97,17 @@ class ProfileLoads:
         self.sin_phi, self.cos_phi = math.sin(phi), math.cos(phi)
         self.gauge_widening_m = float(alignment.gauge_widening_m(s0))
         self.curved = self.plan_curvature_per_m != 0.0 or phi != 0.0 or self.gauge_widening_m != 0.0
+        # transitions and curve entries (docs/model.md, "Curve transitions"): the plan along the tables, each body and
+        # wheel at its own chainage; a plan constant over the tables keeps the steady curve's constants above
+        kp, ph, wd = alignment.curvature_per_m(s), alignment.cant_angle_rad(s), alignment.gauge_widening_m(s)
+        self.varying = bool(np.ptp(kp) > 0.0 or np.ptp(ph) > 0.0 or np.ptp(wd) > 0.0)
+        self._connectors: list = []
+        if self.varying:
+            self.curved = True
+            self._kp, self._sphi, self._cphi, self._wd = kp, np.sin(ph), np.cos(ph), wd
+            self._phi = ph
+            self._psi = alignment.heading_rad(s)
+            self._px, self._py = alignment.position_m(s)
 
     def chainage_m(self, x_m: np.ndarray) -> np.ndarray:
         """Chainage of the track coordinates ``x_m`` (distance along the slope from the first segment)."""
@@ -117,10 +134,18 @@ class ProfileLoads:
         sn, cs, kap = self.local(x_m)
         m = self.masses_kg
         vh = vx_m_per_s * cs
-        cen = vh * vh * self.plan_curvature_per_m
-        fy = m * (self.g * cs * self.sin_phi - cen * self.cos_phi)
-        fz = -m * (self.g * (cs * self.cos_phi - self.cos0) + vx_m_per_s * vx_m_per_s * kap + cen * self.sin_phi)
+        k, sphi, cphi = self.plan(x_m)
+        cen = vh * vh * k
+        fy = m * (self.g * cs * sphi - cen * cphi)
+        fz = -m * (self.g * (cs * cphi - self.cos0) + vx_m_per_s * vx_m_per_s * kap + cen * sphi)
         return -m * self.g * (sn - self.sin0), fy, fz
+
+    def plan(self, x_m: np.ndarray):
+        """Plan curvature ``kappa`` (1/m), ``sin(phi)`` and ``cos(phi)`` of the cant angle at track coordinates ``x_m``
+        (constants on a steady curve, arrays along a transition)."""
+        if not self.varying:
+            return self.plan_curvature_per_m, self.sin_phi, self.cos_phi
+        return (np.interp(x_m, self._x, self._kp), np.interp(x_m, self._x, self._sphi), np.interp(x_m, self._x, self._cphi))
 
     def add_to(self, f_v: np.ndarray, q: np.ndarray, qd: np.ndarray, vidx: np.ndarray, ref_pos: np.ndarray) -> None:
         """Add the loads to the coupling's body force rows ``f_v`` (n_bodies, 6) for coordinates ``q``, ``qd``."""
@@ -140,14 +165,16 @@ class ProfileLoads:
         following the track feels beside its own motion in the straightened coordinates)."""
         _, cs, _ = self.local(x_m)
         vh = vx_m_per_s * cs
-        return vh * vh * self.plan_curvature_per_m * self.cos_phi - self.g * cs * self.sin_phi
+        k, sphi, cphi = self.plan(x_m)
+        return vh * vh * k * cphi - self.g * cs * sphi
 
     def track_yaw_rate_rad_per_s(self, x_m: np.ndarray, vx_m_per_s: np.ndarray) -> np.ndarray:
         """Yaw rate of the track frame about its normal at track coordinates ``x_m`` for speeds ``vx_m_per_s``:
         ``v_x cos(theta)^2 cos(phi) kappa`` (the heading rate ``v_h kappa`` about the vertical, resolved on the
         normal of the inclined, canted track)."""
         _, cs, _ = self.local(x_m)
-        return vx_m_per_s * cs * cs * self.cos_phi * self.plan_curvature_per_m
+        k, _, cphi = self.plan(x_m)
+        return vx_m_per_s * cs * cs * cphi * k
 
     def add_curving_kinematics(self, kin: np.ndarray, x_m: np.ndarray, sides: np.ndarray) -> None:
         """The steady curve in the wheel-rail contact kinematics ``kin`` (8, n_wheels), rows of
@@ -161,6 +188,10 @@ class ProfileLoads:
         The yaw rate row is already the wheelset's own yaw rate: the coupling removes the spin's part
         along the rolled axle, ``Omega a_z``, for every run (docs/model.md, "Curves").
         """
+        if self.varying:  # each wheel at its own chainage
+            kin[5] += self.track_yaw_rate_rad_per_s(x_m, kin[6])
+            kin[2] -= sides * (0.5 * np.interp(x_m, self._x, self._wd))
+            return
         if self.plan_curvature_per_m != 0.0:
             kin[5] += self.track_yaw_rate_rad_per_s(x_m, kin[6])
         if self.gauge_widening_m != 0.0:
@@ -178,6 +209,10 @@ class ProfileLoads:
         springs and the traction rods (its x stiffness sees ``-alpha d_y = 0``: the rod is on the centre line);
         the Maxwell chains of the secondary dampers carry no steady force and keep their offsets.
         """
+        if self.varying:
+            self._collect_connectors(mbs, vehicle)
+            self.place_on_chords(mbs, vehicle)
+            return
         k = self.plan_curvature_per_m
         if k == 0.0:
             return
@@ -218,7 +253,12 @@ class ProfileLoads:
             links = topo.links_of(kind)
             for upper in sorted({link.upper for link in links}):
                 mine = [link for link in links if link.upper == upper]
-                y[upper] = float(np.mean([y[link.lower] + 0.5 * k * (ref[link.lower, 0] - ref[upper, 0]) ** 2 for link in mine]))
+                if self.varying:  # the lower bodies' lateral positions in the upper body's tangent frame
+                    rel = [float(self.relative_geometry(np.array([ref[link.lower, 0]]), np.array([ref[upper, 0]]))[0][0])
+                           for link in mine]
+                else:
+                    rel = [0.5 * k * (ref[link.lower, 0] - ref[upper, 0]) ** 2 for link in mine]
+                y[upper] = float(np.mean([y[link.lower] + r for link, r in zip(mine, rel)]))
         for p in topo.pinions:
             y[p.body] = y[p.carrier]
         sd = mbs.systemData
@@ -232,6 +272,70 @@ class ProfileLoads:
             q[idx] += dy
             sd.SetODE2Coordinates(q, config)
         log.info("curve: bodies started on their chords, lateral %s mm", np.array2string(1e3 * y, precision=1))
+
+
+    #: the twist (the relative roll of the bodies on a cant ramp) in the suspension offsets; False only to isolate it in tests
+    TWIST = True
+
+    def relative_geometry(self, x_lower_m: np.ndarray, x_upper_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The track at the lower bodies' track coordinates seen from the upper bodies' (its tangent frame at its chainage):
+        the lateral position ``y_rel`` of the lower body's track point (m, exact plan geometry: the clothoid
+        positions), the relative yaw ``alpha = psi_L - psi_U`` and the relative roll ``rho = -(phi_L - phi_U)`` (rad;
+        a cant angle ``phi`` signed with the curve lowers the track's left side for a left curve: a roll of ``-phi``
+        about x, about the track centre line)."""
+        sl, su = self.chainage_m(x_lower_m), self.chainage_m(x_upper_m)
+        s = self._s
+        psi_u = np.interp(su, s, self._psi)
+        dx = np.interp(sl, s, self._px) - np.interp(su, s, self._px)
+        dy = np.interp(sl, s, self._py) - np.interp(su, s, self._py)
+        y_rel = -np.sin(psi_u) * dx + np.cos(psi_u) * dy
+        alpha = np.interp(sl, s, self._psi) - psi_u
+        rho = -(np.interp(sl, s, self._phi) - np.interp(su, s, self._phi))
+        return y_rel, alpha, rho
+
+    def _collect_connectors(self, mbs, vehicle) -> None:
+        """The primary and secondary connectors with their bodies, lever arms and built offsets (transitions)."""
+        topo = vehicle.topology
+        ref = topo.positions_m()
+        layout = vehicle.layout
+        rows = []
+        for kind, connectors, points in (("primary", vehicle.primary_connectors, layout.primary_points),
+                                         ("secondary", vehicle.secondary_connectors, layout.secondary_points)):
+            for i, (link, conn) in enumerate(zip(topo.links_of(kind), connectors)):
+                d = np.asarray(points[link.number - 1 if kind == "primary" else i], dtype=float) - ref[link.lower]
+                rows.append((conn, link.lower, link.upper, d, np.array(mbs.GetObjectParameter(conn, "offset"), dtype=float)))
+        self._connectors = rows
+        self._conn_lower = np.array([r[1] for r in rows], dtype=np.int64)
+        self._conn_upper = np.array([r[2] for r in rows], dtype=np.int64)
+        self._conn_d = np.array([r[3] for r in rows])
+        self._conn_base = np.array([r[4] for r in rows])
+        self._ref_x = ref[:, 0]
+        self.update_suspension_offsets(mbs, None, vehicle.ode2_index)
+
+    def suspension_deltas(self, x_m: np.ndarray) -> np.ndarray:
+        """The curve's offsets (n_connectors, 3) of the collected connectors for the bodies' track coordinates ``x_m``:
+        the lower body's connector point ``d`` moved by the track's relative geometry (:meth:`relative_geometry`),
+        ``delta = (0, y_rel, 0) + (rho, 0, alpha) x d = (-alpha d_y, y_rel + alpha d_x - rho d_z, rho d_y)``
+        (small angles); on a steady curve it is :meth:`set_suspension_offsets`' ``(-alpha d_y, kappa x^2 / 2 +
+        alpha d_x, 0)``. The roll term is the track twist: on a cant ramp the wheelsets of a bogie roll against
+        its frame and the bogies against the car body, which loads and unloads the wheels."""
+        y_rel, alpha, rho = self.relative_geometry(x_m[self._conn_lower], x_m[self._conn_upper])
+        if not self.TWIST:
+            rho = np.zeros_like(rho)
+        d = self._conn_d
+        return np.column_stack([-alpha * d[:, 1], y_rel + alpha * d[:, 0] - rho * d[:, 2], rho * d[:, 1]])
+
+    def update_suspension_offsets(self, mbs, q: np.ndarray | None, ode2_index: np.ndarray | None = None) -> None:
+        """Per step along a transition: the connectors' offsets (built plus :meth:`suspension_deltas`) for the bodies'
+        chainages at the coordinates ``q`` (None: the reference positions). Nothing on a straight or steady plan."""
+        if not self._connectors:
+            return
+        if ode2_index is not None:
+            self._ode2_x = np.asarray(ode2_index, dtype=np.int64)
+        x = self._ref_x if q is None else self._ref_x + q[self._ode2_x]
+        off = self._conn_base + self.suspension_deltas(x)
+        for (conn, *_), o in zip(self._connectors, off):
+            mbs.SetObjectParameter(conn, "offset", o.tolist())
 
 
 def profile_loads_for(scenario, topology, extent_m: float) -> ProfileLoads | None:
@@ -265,16 +369,10 @@ def profile_loads_for(scenario, topology, extent_m: float) -> ProfileLoads | Non
                             "'rigid'): the modal bodies keep the gravity of track.gradient_permille", scenario.file, key)
     loads = ProfileLoads(alignment, np.array([b.mass_kg for b in topology.bodies]), t.gradient_rad, GRAVITY_M_PER_S2, extent_m)
     x = topology.positions_m()[:, 0]
-    if not straight:  # one steady curve under the whole run: curvature, cant and widening constant over it
-        s_run = loads.chainage_m(np.linspace(float(x.min()) - 10.0, extent_m, 2001))
-        for name, f in (("curvature", alignment.curvature_per_m), ("cant", alignment.cant_m),
-                        ("gauge widening", alignment.gauge_widening_m)):
-            vals = f(s_run)
-            if np.ptp(vals) > 1e-12:
-                raise ScenarioError(f"the {name} changes along the run (chainage {s_run[0]:.1f} to {s_run[-1]:.1f} m): "
-                                    "transitions and curve entries are not simulated yet; only one steady curve "
-                                    "(a constant radius, cant and gauge widening under the whole run, its first "
-                                    "plan segment included) or a straight plan", scenario.file, key)
+    if not straight and loads.varying:  # transitions, curve entries: each body at its own chainage
+        log.info("plan changing along the run: curvature %.6g to %.6g 1/m, cant angle %.5f to %.5f rad",
+                 float(loads._kp.min()), float(loads._kp.max()), float(loads._phi.min()), float(loads._phi.max()))
+    elif not straight:
         log.info("steady curve: kappa = %.6g 1/m, cant angle %.5f rad, gauge widening %.4f m",
                  loads.plan_curvature_per_m, math.asin(loads.sin_phi), loads.gauge_widening_m)
     sn, _, kap = loads.local(x)

@@ -709,6 +709,8 @@ class TrainTrackCoupling:
             qp[i] += (0.5 * h) * qd[i] + (0.5 * h * h) * sd.GetODE2Coordinates_tt(copy=False)[i]
             q = qp
         f_v, f_t = self.evaluate(q, qd, t)
+        if self.profile_loads is not None and self.profile_loads.varying:  # a transition: the suspensions' offsets per step
+            self.profile_loads.update_suspension_offsets(mbs, q)
         self.relax_rail_velocity(abs(float(qd[self.vidx[self.carbody_row, 0]])))
         mbs.SetObjectParameter(self.vehicle.force_object, "forceVector", f_v)
         self.update_drive_line(mbs, t_end_of_step)

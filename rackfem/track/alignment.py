@@ -2,8 +2,8 @@
 
 The alignment is validated with the scenario. The simulation uses its profile (gravity along the
 gradient changes, :mod:`rackfem.simulation.alignment_loads`; docs/model.md, "Gradient changes")
-and one steady curve with cant in track-following coordinates (docs/model.md, "Curves"); transitions
-are not simulated yet.
+and its plan in track-following coordinates: steady curves with cant (docs/model.md, "Curves") and
+transitions and curve entries under the run (docs/model.md, "Curve transitions").
 
 Conventions
 -----------
@@ -784,9 +784,8 @@ def alignment_from_scenario(scenario: Any, origin: str | None = None) -> Alignme
 def check_alignment(scenario: Any, origin: str | None = None) -> Alignment:
     """Validate the scenario's alignment (called by the scenario loader) and return it.
 
-    The simulation uses the profile and one steady curve (constant radius, cant and gauge widening
-    under the run; :mod:`rackfem.simulation.alignment_loads`, docs/model.md "Curves"); a plan that
-    changes under the run is refused when the system is built.
+    The simulation uses the profile and the plan (:mod:`rackfem.simulation.alignment_loads`,
+    docs/model.md "Curves" and "Curve transitions").
 
     Raises
     ------

@@ -53,17 +53,110 @@ def test_curve_loads_follow_the_vector_balance():
         assert np.abs(fx).max() < 1e-9 * m.max()
 
 
-def test_straight_plan_adds_nothing_and_a_transition_is_refused():
+def test_straight_plan_adds_nothing_and_a_transition_builds_chainage_dependent_loads():
     """No plan and a straight plan give no loads (the default run is untouched); a transition or a curve
-    entry under the run is a ScenarioError naming track.alignment."""
+    entry under the run builds loads that follow each body's chainage (``varying``)."""
     sc = apply_overrides(default_scenario(), {"track": {"alignment": [{"type": "straight", "length_m": 500.0}]}}, "t")
     assert profile_loads_for(sc, VehicleTopology.from_scenario(sc), 100.0) is None
     rows = [{"type": "straight", "length_m": 30.0}, {"type": "transition", "length_m": 20.0},
             {"type": "curve", "length_m": 500.0, "radius_m": 300.0, "cant_m": 0.05}]
     sc = apply_overrides(default_scenario(), {"track": {"alignment": rows, "gradient_permille": 0.0}}, "t")
-    with pytest.raises(ScenarioError, match="transitions and curve entries are not simulated yet") as e:
-        profile_loads_for(sc, VehicleTopology.from_scenario(sc), 100.0)
-    assert e.value.key == "track.alignment"
+    loads = profile_loads_for(sc, VehicleTopology.from_scenario(sc), 100.0)
+    assert loads is not None and loads.curved and loads.varying
+    steady = profile_loads_for(curve_scenario(300.0, 0.05), VehicleTopology.from_scenario(curve_scenario(300.0, 0.05)), 100.0)
+    assert steady.curved and not steady.varying
+
+
+# ------------------------------------------------------------------ transitions (docs/model.md, "Curve transitions")
+TRANSITION = [{"type": "straight", "length_m": 30.0}, {"type": "transition", "length_m": 40.0},
+              {"type": "curve", "length_m": 2000.0, "radius_m": 300.0, "cant_m": 0.05}]
+
+
+def transition_scenario(rows=TRANSITION, **over):
+    o = {**SHORT, "solver": {**SHORT["solver"], "run_in_max_s": 0.1}, **over,
+         "track": {"gradient_permille": 0.0, "alignment": rows, **over.get("track", {})}}
+    return apply_overrides(default_scenario(), o, "test")
+
+
+def test_transition_loads_follow_each_body_chainage():
+    """Along a clothoid with a linear cant ramp every body carries the steady-curve load of the curvature and cant at
+    its own chainage: against steady_curving_track_forces_n with the local radius and cant, 1e-9 relative (the plan
+    tables interpolate linearly between 1 cm steps, on which curvature and cant are exactly linear)."""
+    sc = transition_scenario()
+    topo = VehicleTopology.from_scenario(sc)
+    loads = profile_loads_for(sc, topo, 200.0)
+    from rackfem.track.alignment import alignment_from_scenario
+
+    al = alignment_from_scenario(sc)
+    m = np.array([b.mass_kg for b in topo.bodies])
+    for shift in (0.0, 20.0, 45.0, 70.0):  # straight, entering, inside the transition, the rear in it and the front in the curve
+        x = topo.positions_m()[:, 0] + shift
+        s = loads.chainage_m(x)
+        fx, fy, fz = loads.curve_loads(x, np.full(len(m), 8.0))
+        k = al.curvature_per_m(s)
+        radius = np.where(k != 0.0, 1.0 / np.where(k != 0.0, k, 1.0), np.inf)
+        y_ref, n_ref = steady_curving_track_forces_n(m, 8.0, radius, al.cant_m(s), sc.track.rail_centre_distance_m, 0.0, G)
+        np.testing.assert_allclose(fy, -y_ref, rtol=1e-9, atol=1e-9 * m.max())
+        np.testing.assert_allclose(fz - m * G, -n_ref, rtol=1e-9)
+
+
+def test_transition_suspension_geometry_against_the_clothoid_series():
+    """The relative geometry of the suspensions' offsets (ProfileLoads.relative_geometry, from the clothoid's exact
+    plan positions) against the independent small-angle series of a clothoid kappa(s) = kappa_U + c u: a track point
+    u ahead of the upper body's chainage lies at y = kappa_U u^2 / 2 + c u^3 / 6 in its tangent frame, yawed by
+    kappa_U u + c u^2 / 2, rolled by -(phi(s_U + u) - phi(s_U)) (the cant ramp, linear). Tolerances: the series'
+    neglected terms, of relative order (kappa u)^2 < 1e-3 at u = 7 m, R = 300 m; 1e-12 rad for the roll.
+    On the steady curve beyond the transition the offsets are set_suspension_offsets' steady small-angle ones to 1e-4
+    relative (the exact circle's versine R (1 - cos(a / R)) against kappa a^2 / 2 differs by (kappa a)^2 / 12, 4.5e-5
+    over the 7 m from the car body to a bogie at R = 300 m)."""
+    sc = transition_scenario()
+    topo = VehicleTopology.from_scenario(sc)
+    loads = profile_loads_for(sc, topo, 200.0)
+    c = (1.0 / 300.0) / 40.0
+    dphi = math.asin(0.05 / sc.track.rail_centre_distance_m) / 40.0  # the cant ramp is linear in h: asin nearly linear
+    for s_u, u in ((35.0, 7.0), (50.0, -7.0), (45.0, 1.2), (40.0, -1.2)):
+        y, alpha, rho = loads.relative_geometry(np.array([s_u + u]), np.array([s_u]))
+        k_u = c * (s_u - 30.0)
+        y_ref = k_u * u * u / 2 + c * u ** 3 / 6
+        a_ref = k_u * u + c * u * u / 2
+        assert float(y[0]) == pytest.approx(y_ref, rel=1e-3, abs=1e-9)
+        assert float(alpha[0]) == pytest.approx(a_ref, rel=1e-3, abs=1e-12)
+        phi = [math.asin(0.05 * (s - 30.0) / 40.0 / sc.track.rail_centre_distance_m) for s in (s_u, s_u + u)]
+        assert float(rho[0]) == pytest.approx(-(phi[1] - phi[0]), abs=1e-9)
+        assert abs(float(rho[0])) == pytest.approx(dphi * abs(u), rel=1e-3)
+
+    from rackfem.vehicle.layout import VehicleLayout
+
+    layout = VehicleLayout.from_scenario(sc)
+    ref = topo.positions_m()
+
+    class _V:  # the connectors' bookkeeping without a model: the offsets start at zero
+        pass
+
+    vehicle = _V()
+    vehicle.topology, vehicle.layout = topo, layout
+    vehicle.primary_connectors = list(range(len(topo.links_of("primary"))))
+    vehicle.secondary_connectors = list(range(100, 100 + len(topo.links_of("secondary"))))
+
+    class _M:
+        def GetObjectParameter(self, conn, name):
+            return [0.0, 0.0, 0.0]
+
+        def SetObjectParameter(self, conn, name, value):
+            pass
+
+    vehicle.ode2_index = np.zeros(len(topo.bodies), dtype=np.int64)
+    loads._collect_connectors(_M(), vehicle)
+    x = ref[:, 0] + 100.0  # the whole car on the steady curve (it starts at 70 m)
+    delta = loads.suspension_deltas(x)
+    k = 1.0 / 300.0
+    expect = []
+    for kind, points in (("primary", layout.primary_points), ("secondary", layout.secondary_points)):
+        for i, link in enumerate(topo.links_of(kind)):
+            a = ref[link.lower, 0] - ref[link.upper, 0]
+            d = np.asarray(points[link.number - 1 if kind == "primary" else i]) - ref[link.lower]
+            expect.append([-k * a * d[1], 0.5 * k * a * a + k * a * d[0], 0.0])
+    np.testing.assert_allclose(delta, np.array(expect), rtol=1e-4, atol=1e-12)
 
 
 # ------------------------------------------------------------------ independent quasi-static curving solver
@@ -288,3 +381,92 @@ def test_curve_needs_rigid_wheelsets_and_the_staggered_coupling():
     with pytest.raises(ScenarioError, match="curved or canted plan needs rigid wheelsets") as e:
         profile_loads_for(sc, VehicleTopology.from_scenario(sc), 100.0)
     assert e.value.key == "track.alignment"
+
+
+@pytest.mark.slow
+def test_transition_twist_unloads_the_wheels_as_the_primary_springs_say(monkeypatch):
+    """The track twist of a cant ramp (50 mm over 40 m, 1.17e-3 rad/m of cant angle: 2.8e-3 rad over the 2.4 m
+    wheelbase) on the front bogie, 8 m/s, level, smooth track, transition from the straight to R = 300 m.
+
+    Hand calculation: the wheelsets follow the rails' roll -phi(s_i); each primary spring pair (vertical stiffness
+    k_z at +-d_y from the wheelset centre) resists the wheelset's roll against the bogie frame with
+    k_r = 2 k_z d_y^2, and the wheel loads balance that moment over the contact spacing 2 b. Within one bogie the
+    frame's own roll cancels from the difference of its two wheelsets' left wheels::
+
+        (Q_L1 - Q_L2)_twist = -k_r (phi_1 - phi_2) / (2 b)
+
+    The simulation's twist part is the difference of two runs, with and without the roll term of the suspension
+    offsets (ProfileLoads.TWIST), which removes the lateral curving effects common to both; compared over the last 0.5 s
+    window while both wheelsets are on the ramp, within 5 % (the primary dampers add c_z / k_z v / (2.4 m) = 0.9 %
+    at this speed, the wheelset's roll on its Hertz contacts and the bogie's roll inertia the rest).
+
+    The same run (with the twist) obeys Newton's law across the track with the curve's uncompensated lateral
+    acceleration at each body's own chainage: sum of the lateral wheel forces = car body mass x its recorded lateral
+    acceleration (it holds a_q at its chainage) + sum over the other bodies of m (a_q(s_i) + their own lateral
+    acceleration in the straightened coordinates: the wheelsets' from their recorded displacements, a bogie's the
+    mean of its wheelsets'), 0.1 s means within 5 % of the largest M |a_q| (measured 3.2 %, 70 N of 2.2 kN: the
+    bogies' own lateral accelerations are not recorded and their wheelsets' mean stands for them; 3 N at the end).
+    Measured twist: -3455 N against the hand calculation's -3537 N (2.3 %)."""
+    from rackfem.simulation.alignment_loads import ProfileLoads
+    from rackfem.simulation.run import run_two_stage
+    from rackfem.track.alignment import alignment_from_scenario
+    from rackfem.vehicle.layout import VehicleLayout
+
+    sc = transition_scenario()
+    v = 8.0
+    runs = {}
+    for twist in (True, False):
+        monkeypatch.setattr(ProfileLoads, "TWIST", twist)
+        runs[twist] = run_two_stage(sc, v, 1.6)
+    topo = VehicleTopology.from_scenario(sc)
+    layout = VehicleLayout.from_scenario(sc)
+    ref = topo.positions_m()
+    al = alignment_from_scenario(sc)
+    w1, w2 = topo.wheelset_rows[0], topo.wheelset_rows[1]
+    link = next(ln for ln in topo.links_of("primary") if ln.lower == w1)
+    d_y = abs(float(layout.primary_points[link.number - 1][1] - ref[w1, 1]))
+    k_r = 2.0 * sc.vehicle.primary_vertical_stiffness_n_per_m * d_y ** 2
+    b = layout.rail_crown_lateral_m
+    r = runs[True]
+    t = np.asarray(r.time)
+    travel = np.asarray(r["travelled_distance"])
+    # both wheelsets of the front bogie on the ramp (it starts at chainage 30 m): the rear one from 30 m on
+    on_ramp = (ref[w2, 0] + travel > 30.5) & (ref[w1, 0] + travel < 69.5)
+    assert np.count_nonzero(on_ramp) * (t[1] - t[0]) > 0.5, "the record must hold 0.5 s with the bogie on the ramp"
+
+    def d_left(res):
+        return np.asarray(res["wheel_1_normal_force"]) - np.asarray(res["wheel_3_normal_force"])
+
+    twist_part = d_left(runs[True]) - d_left(runs[False])
+    phi = lambda x: al.cant_angle_rad(x)  # noqa: E731 - chainage = track coordinate on the level
+    hand = -k_r * (phi(ref[w1, 0] + travel) - phi(ref[w2, 0] + travel)) / (2.0 * b)
+    sel = np.flatnonzero(on_ramp)
+    last = sel[-int(round(0.5 / (t[1] - t[0]))):]
+    assert abs(float(hand[last].mean())) > 2000.0  # a twist of kN, not noise
+    assert float(twist_part[last].mean()) == pytest.approx(float(hand[last].mean()), rel=0.05)
+
+    loads = profile_loads_for(sc, topo, 200.0)
+    m = np.array([b_.mass_kg for b_ in topo.bodies])
+    cb = topo.carbody_row
+    x = ref[:, 0][None, :] + travel[:, None]
+    a_q = loads.lateral_acceleration_m_per_s2(x, np.full(x.shape, v))
+    # the other bodies' own lateral accelerations: the wheelsets' from their recorded displacements (second
+    # differences), a bogie's as the mean of its wheelsets' (the stiff primary), a pinion's as its carrier's
+    dt = t[1] - t[0]
+    own = np.zeros(x.shape)
+    for n_ws, row in enumerate(topo.wheelset_rows, start=1):
+        own[:, row] = np.gradient(np.gradient(np.asarray(r[f"wheelset_{n_ws}_lateral_displacement"]), dt), dt)
+    for bogie in {ln.upper for ln in topo.links_of("primary")}:
+        own[:, bogie] = np.mean([own[:, ln.lower] for ln in topo.links_of("primary") if ln.upper == bogie], axis=0)
+    for p in topo.pinions:
+        own[:, p.body] = own[:, p.carrier]
+    others = np.ones(len(m), dtype=bool)
+    others[cb] = False
+    expected = m[cb] * np.asarray(r["carbody_acc_y"]) + ((a_q + own)[:, others] * m[others]).sum(axis=1)
+    lateral = sum(np.asarray(r[f"wheel_{k}_lateral_force"]) for k in range(1, 9))
+    keep = t >= r.attrs["run_in_s"]
+    scale = m.sum() * float(np.max(np.abs(a_q[keep])))
+    n = int(round(0.1 / dt))
+    dev = np.convolve(lateral[keep] - expected[keep], np.ones(n) / n, mode="valid")
+    assert np.max(np.abs(dev)) < 0.05 * scale, (np.max(np.abs(dev)), scale, float(twist_part[last].mean()),
+                                               float(hand[last].mean()))
