@@ -282,7 +282,7 @@ class ProfileLoads:
         the lateral position ``y_rel`` of the lower body's track point (m, exact plan geometry: the clothoid
         positions), the relative yaw ``alpha = psi_L - psi_U`` and the relative roll ``rho = -(phi_L - phi_U)`` (rad;
         a cant angle ``phi`` signed with the curve lowers the track's left side for a left curve: a roll of ``-phi``
-        about x, about the track centre line)."""
+        about x, about the track centre line at the rails' top)."""
         sl, su = self.chainage_m(x_lower_m), self.chainage_m(x_upper_m)
         s = self._s
         psi_u = np.interp(su, s, self._psi)
@@ -309,21 +309,23 @@ class ProfileLoads:
         self._conn_upper = np.array([r[2] for r in rows], dtype=np.int64)
         self._conn_d = np.array([r[3] for r in rows])
         self._conn_base = np.array([r[4] for r in rows])
+        self._conn_pz = self._conn_d[:, 2] + ref[self._conn_lower, 2]  # the points' heights above the rails' top
         self._ref_x = ref[:, 0]
         self.update_suspension_offsets(mbs, None, vehicle.ode2_index)
 
     def suspension_deltas(self, x_m: np.ndarray) -> np.ndarray:
         """The curve's offsets (n_connectors, 3) of the collected connectors for the bodies' track coordinates ``x_m``:
-        the lower body's connector point ``d`` moved by the track's relative geometry (:meth:`relative_geometry`),
-        ``delta = (0, y_rel, 0) + (rho, 0, alpha) x d = (-alpha d_y, y_rel + alpha d_x - rho d_z, rho d_y)``
-        (small angles); on a steady curve it is :meth:`set_suspension_offsets`' ``(-alpha d_y, kappa x^2 / 2 +
+        the lower body's connector point ``d`` (from its centre; at the height ``p_z`` above the rails' top) moved by
+        the track's relative geometry (:meth:`relative_geometry`): the yaw about the lower body's centre on the track
+        centre line, the roll about the lower track's centre line at the rails' top,
+        ``delta = (-alpha d_y, y_rel + alpha d_x - rho p_z, rho d_y)`` (small angles); on a steady curve it is :meth:`set_suspension_offsets`' ``(-alpha d_y, kappa x^2 / 2 +
         alpha d_x, 0)``. The roll term is the track twist: on a cant ramp the wheelsets of a bogie roll against
         its frame and the bogies against the car body, which loads and unloads the wheels."""
         y_rel, alpha, rho = self.relative_geometry(x_m[self._conn_lower], x_m[self._conn_upper])
         if not self.TWIST:
             rho = np.zeros_like(rho)
         d = self._conn_d
-        return np.column_stack([-alpha * d[:, 1], y_rel + alpha * d[:, 0] - rho * d[:, 2], rho * d[:, 1]])
+        return np.column_stack([-alpha * d[:, 1], y_rel + alpha * d[:, 0] - rho * self._conn_pz, rho * d[:, 1]])
 
     def update_suspension_offsets(self, mbs, q: np.ndarray | None, ode2_index: np.ndarray | None = None) -> None:
         """Per step along a transition: the connectors' offsets (built plus :meth:`suspension_deltas`) for the bodies'

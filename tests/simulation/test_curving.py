@@ -397,16 +397,19 @@ def test_transition_twist_unloads_the_wheels_as_the_primary_springs_say(monkeypa
 
     The simulation's twist part is the difference of two runs, with and without the roll term of the suspension
     offsets (ProfileLoads.TWIST), which removes the lateral curving effects common to both; compared over the last 0.5 s
-    window while both wheelsets are on the ramp, within 5 % (the primary dampers add c_z / k_z v / (2.4 m) = 0.9 %
-    at this speed, the wheelset's roll on its Hertz contacts and the bogie's roll inertia the rest).
+    window of 4 s (both wheelsets on the ramp for 3 s), within 5 % (the primary dampers add c_z / k_z v / (2.4 m) =
+    0.9 % at this speed; the roll also shifts the wheelsets laterally against the bogie, -rho p_z at the axle height,
+    whose lateral forces reach the rails below the axle: right after the trailing wheelset enters the ramp the
+    difference overshoots the hand value by up to 18 %, settling with the lateral modes within about 1.5 s).
 
     The same run (with the twist) obeys Newton's law across the track with the curve's uncompensated lateral
     acceleration at each body's own chainage: sum of the lateral wheel forces = car body mass x its recorded lateral
     acceleration (it holds a_q at its chainage) + sum over the other bodies of m (a_q(s_i) + their own lateral
     acceleration in the straightened coordinates: the wheelsets' from their recorded displacements, a bogie's the
-    mean of its wheelsets'), 0.1 s means within 5 % of the largest M |a_q| (measured 3.2 %, 70 N of 2.2 kN: the
-    bogies' own lateral accelerations are not recorded and their wheelsets' mean stands for them; 3 N at the end).
-    Measured twist: -3455 N against the hand calculation's -3537 N (2.3 %)."""
+    mean of its wheelsets'), 0.1 s means within 5 % of the largest M |a_q| (measured 2.8 %, 209 N of 7.4 kN, while
+    the leading wheelset comes to its flange: the bogies' own lateral accelerations are not recorded and their
+    wheelsets' mean stands for them). Measured twist over the last 0.5 s: -3640 N against the hand calculation's
+    -3539 N (2.8 %)."""
     from rackfem.simulation.alignment_loads import ProfileLoads
     from rackfem.simulation.run import run_two_stage
     from rackfem.track.alignment import alignment_from_scenario
@@ -417,7 +420,7 @@ def test_transition_twist_unloads_the_wheels_as_the_primary_springs_say(monkeypa
     runs = {}
     for twist in (True, False):
         monkeypatch.setattr(ProfileLoads, "TWIST", twist)
-        runs[twist] = run_two_stage(sc, v, 1.6)
+        runs[twist] = run_two_stage(sc, v, 4.0)
     topo = VehicleTopology.from_scenario(sc)
     layout = VehicleLayout.from_scenario(sc)
     ref = topo.positions_m()
