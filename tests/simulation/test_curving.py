@@ -160,7 +160,7 @@ def test_transition_suspension_geometry_against_the_clothoid_series():
 
 
 # ------------------------------------------------------------------ independent quasi-static curving solver
-def linear_curving(sc, speed_m_per_s: float) -> dict[str, np.ndarray]:
+def linear_curving(sc, speed_m_per_s: float, kappa_at=None, travel_m: float = 0.0) -> dict[str, np.ndarray]:
     """Quasi-static equilibrium of the car (car body, bogies, wheelsets; pinions on the bogies: their mass
     on their bogie) in a steady curve, by the classic linear theory:
 
@@ -178,7 +178,15 @@ def linear_curving(sc, speed_m_per_s: float) -> dict[str, np.ndarray]:
       stiffness (a cone of constant angle has none).
 
     Solved with scipy.optimize.root (the equations are linear: one Newton step, checked converged).
+
+    ``kappa_at``: a plan curvature that changes along the track (a callable of the chainage, level track without
+    cant), the car ``travel_m`` ahead of its start: each body carries the load of the curvature at its own
+    chainage, each wheelset its own ``b kappa``, and a lower body ``a`` ahead of an upper one sits at
+    ``y = int_0^a (a - u) kappa(s_U + u) du`` yawed by ``int_0^a kappa(s_U + u) du`` (scipy.integrate.quad: the
+    small-angle geometry of any plan, independent of the clothoid formulas).
     """
+    from scipy.integrate import quad
+
     from rackfem.contact.force_law import WheelRailContact
     from rackfem.simulation.system import static_wheel_load_n
     from rackfem.vehicle.layout import VehicleLayout
@@ -194,10 +202,26 @@ def linear_curving(sc, speed_m_per_s: float) -> dict[str, np.ndarray]:
     for p in topo.pinions:  # the pinion rides on its bogie (rigid joint): its mass adds there
         lumped[p.bogie] += lumped[p.body]
         lumped[p.body] = 0.0
-    kappa = 1.0 / sc.track.alignment[0]["radius_m"]
-    sin_phi = math.copysign(sc.track.alignment[0].get("cant_m", 0.0), kappa) / sc.track.rail_centre_distance_m
+    if kappa_at is None:
+        kappa = 1.0 / sc.track.alignment[0]["radius_m"]
+        sin_phi = math.copysign(sc.track.alignment[0].get("cant_m", 0.0), kappa) / sc.track.rail_centre_distance_m
+        kappa_at = lambda s: kappa  # noqa: E731 - one steady curve
+    else:
+        kappa, sin_phi = math.nan, 0.0
     cos_phi = math.sqrt(1.0 - sin_phi * sin_phi)
-    lat_load = lumped * (G * sin_phi - speed_m_per_s ** 2 * kappa * cos_phi)
+    x_abs = ref[:, 0] + travel_m
+    kappa_body = np.array([kappa_at(x) for x in x_abs])
+    lat_load = lumped * (G * sin_phi - speed_m_per_s ** 2 * kappa_body * cos_phi)
+
+    def track_seen_from(up: int, a: float) -> tuple[float, float]:
+        """Lateral position and yaw of the track a ahead of body ``up``, in its tangent frame."""
+        if not np.isnan(kappa):
+            return 0.5 * kappa * a * a, kappa * a
+        y = quad(lambda u: (a - u) * kappa_at(x_abs[up] + u), 0.0, a, points=None, epsabs=1e-15, limit=200)[0]
+        yaw = quad(lambda u: kappa_at(x_abs[up] + u), 0.0, a, epsabs=1e-15, limit=200)[0]
+        return y, yaw
+
+    geometry = {}
 
     contact = WheelRailContact.from_parameters(sc.contact, rail_half_distance_m=layout.rail_crown_lateral_m, time_step_s=0.0,
                                                gauge_m=sc.track.gauge_m, static_wheel_load_n=static_wheel_load_n(sc))
@@ -253,8 +277,11 @@ def linear_curving(sc, speed_m_per_s: float) -> dict[str, np.ndarray]:
             du = point[:2] - ref[up, :2]
             # real positions in the upper body's frame: its point, and the lower body's point on the curve
             pu = du + X[up, :2] + X[up, 2] * np.array([-du[1], du[0]])
-            alpha = kappa * a + X[lo, 2]
-            pl = np.array([a, 0.5 * kappa * a * a]) - ref[up, :2] + ref[lo, :2] - np.array([a, 0.0]) \
+            if (lo, up) not in geometry:
+                geometry[(lo, up)] = track_seen_from(up, a)
+            y_track, yaw_track = geometry[(lo, up)]
+            alpha = yaw_track + X[lo, 2]
+            pl = np.array([a, y_track]) - ref[up, :2] + ref[lo, :2] - np.array([a, 0.0]) \
                 + X[lo, :2] + dl + alpha * np.array([-dl[1], dl[0]])
             f = k * (pu - pl)        # on the lower body (+), the upper (-)
             F[lo, :2] += f
@@ -264,7 +291,7 @@ def linear_curving(sc, speed_m_per_s: float) -> dict[str, np.ndarray]:
         for w in topo.wheelset_rows:
             y, psi = X[w, 1], X[w, 2]
             for s in (1.0, -1.0):
-                fx = f11 * s * (lam * y / r0 + b_arm * kappa)
+                fx = f11 * s * (lam * y / r0 + b_arm * kappa_body[w])
                 F[w, 0] += fx
                 F[w, 1] += f22 * psi
                 F[w, 2] += -s * b_arm * fx
@@ -473,3 +500,39 @@ def test_transition_twist_unloads_the_wheels_as_the_primary_springs_say(monkeypa
     dev = np.convolve(lateral[keep] - expected[keep], np.ones(n) / n, mode="valid")
     assert np.max(np.abs(dev)) < 0.05 * scale, (np.max(np.abs(dev)), scale, float(twist_part[last].mean()),
                                                float(hand[last].mean()))
+
+
+@pytest.mark.slow
+def test_slow_transition_follows_the_quasi_static_curving_theory():
+    """A long transition traversed slowly: straight to R = 8000 m over 120 m at 8 m/s, level, no cant, smooth,
+    conicity 0.1 (the case of the steady check above, whose curve this transition leads into).
+
+    While the whole car is in the transition every body's curvature grows linearly with the distance travelled, so
+    the quasi-static curving solution at each chainage (:func:`linear_curving` with the curvature at each body's
+    chainage and the suspension geometry integrated from the curvature) is affine in the distance, and so is the
+    simulation's response once the start transients have decayed, lagging by the lateral modes' settling time
+    (about 1.6 s, 13 m) but with the same slope. The test compares the slopes (least squares over 60-124 m
+    travelled, whole car in the transition from 22 m, three settling lengths later): the wheelsets' lateral
+    displacements and yaw angles per metre within 10 % and 15 % of the largest, the tolerances of the steady
+    check (the rails' lateral deflection, left out by the theory, and the differences of small yaw angles)."""
+    from rackfem.simulation.run import run_two_stage
+    from rackfem.track.alignment import alignment_from_scenario
+
+    rows = [{"type": "straight", "length_m": 30.0}, {"type": "transition", "length_m": 120.0},
+            {"type": "curve", "length_m": 2000.0, "radius_m": 8000.0}]
+    sc = transition_scenario(rows, contact={"conicity": 0.1})
+    al = alignment_from_scenario(sc)
+    kappa_at = lambda s: float(al.curvature_per_m(s))  # noqa: E731 - level: chainage = track coordinate
+    v = 8.0
+    d0, d1 = 60.0, 124.0
+    theory = [linear_curving(sc, v, kappa_at, d) for d in (d0, d1)]
+    slope_y = (theory[1]["lateral_m"] - theory[0]["lateral_m"]) / (d1 - d0)
+    slope_psi = (theory[1]["yaw_rad"] - theory[0]["yaw_rad"]) / (d1 - d0)
+    assert np.abs(theory[1]["lateral_m"]).max() < 0.5 * sc.contact.flange_clearance_m
+    r = run_two_stage(sc, v, (d1 + 1.0) / v)
+    d = np.asarray(r["travelled_distance"])  # from the start of the running stage (the record's start)
+    win = (d >= d0) & (d <= d1)
+    sim_y = np.array([np.polyfit(d[win], np.asarray(r[f"wheelset_{n}_lateral_displacement"])[win], 1)[0] for n in range(1, 5)])
+    sim_psi = np.array([np.polyfit(d[win], np.asarray(r[f"wheelset_{n}_yaw"])[win], 1)[0] for n in range(1, 5)])
+    np.testing.assert_allclose(sim_y, slope_y, atol=0.10 * np.abs(slope_y).max())
+    np.testing.assert_allclose(sim_psi, slope_psi, atol=0.15 * np.abs(slope_psi).max())
