@@ -514,7 +514,8 @@ def test_slow_transition_follows_the_quasi_static_curving_theory():
     (about 1.6 s, 13 m) but with the same slope. The test compares the slopes (least squares over 60-124 m
     travelled, whole car in the transition from 22 m, three settling lengths later): the wheelsets' lateral
     displacements and yaw angles per metre within 10 % and 15 % of the largest, the tolerances of the steady
-    check (the rails' lateral deflection, left out by the theory, and the differences of small yaw angles)."""
+    check (the rails' lateral deflection, left out by the theory, and the differences of small yaw angles).
+    Measured: 3.0 % and 6.1 % (docs/model.md, "Curve transitions")."""
     from rackfem.simulation.run import run_two_stage
     from rackfem.track.alignment import alignment_from_scenario
 
