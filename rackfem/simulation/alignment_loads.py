@@ -273,7 +273,6 @@ class ProfileLoads:
             sd.SetODE2Coordinates(q, config)
         log.info("curve: bodies started on their chords, lateral %s mm", np.array2string(1e3 * y, precision=1))
 
-
     #: the twist (the relative roll of the bodies on a cant ramp) in the suspension offsets; False only to isolate it in tests
     TWIST = True
 
