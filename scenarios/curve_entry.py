@@ -1,6 +1,6 @@
-"""Scenario script: the entry into the tightest curve through a transition (see curve_entry.toml).
+"""Scenario script: the entry into the line's tightest curve through a transition (see curve_entry.toml).
 
-Run as is: `python scenarios/curve_entry.py` (6 s recorded). Writes to --out the result file run_30kmh.h5,
+Run as is: `python scenarios/curve_entry.py` (8 s recorded, about 1 min of wall). Writes to --out the result file run_30kmh.h5,
 report.png (over the distance travelled: the curvature and cant under the front and rear wheelsets; Y/Q per
 wheel, EN 14363 2 m means, against Nadal's limit; dQ/Q per wheel against the static load; the wheelsets'
 lateral displacements against the flange clearance; the car-body lateral acceleration against a_q at its

@@ -120,19 +120,20 @@ def test_tightest_curve_script(tmp_path):
 
 
 def test_curve_entry_script(tmp_path):
-    """The entry into the tightest curve, shortened to 2 s (the front bogie 4 m into the 20 m transition, the car body
-    entering it). Newton's law across the track along the entry, with the curve's a_q at every body's own chainage
-    (rackfem.simulation.alignment_loads, transitions): the sum of the lateral wheel forces against the car body's mass
-    times its recorded lateral acceleration plus the other bodies' masses times a_q and their own lateral
-    accelerations, 0.1 s means within 5 % of the largest M |a_q| (measured 2.1 %; the bogies' own lateral
-    accelerations are not recorded, their wheelsets' mean stands for them; tests/simulation/test_curving.py: 2.8 %
-    on R = 300 m). The front bogie's twist is the cant ramp's 25 mm / 20 m over the 2.4 m wheelbase (exact on the
-    linear ramp; the chainage is horizontal), the leading wheelset reaches the outer flange, and the report figure is written."""
+    """The entry into the line's tightest curve (R = 60 m), shortened to 2 s (the front bogie 5 m into the 35 m
+    transition, the car body entering it). Newton's law across the track along the entry, with the curve's a_q at
+    every body's own chainage (rackfem.simulation.alignment_loads, transitions): the sum of the lateral wheel forces
+    against the car body's mass times its recorded lateral acceleration plus the other bodies' masses times a_q and
+    their own lateral accelerations, 0.1 s means within 5 % of the largest M |a_q| (measured 2.3 %; the
+    bogies' own lateral accelerations are not recorded, their wheelsets' mean stands for them;
+    tests/simulation/test_curving.py: 2.8 % on R = 300 m). The front bogie's twist is the cant ramp's 55 mm / 35 m
+    over the 2.4 m wheelbase (exact on the linear ramp; the chainage is horizontal), the leading wheelset reaches the
+    outer flange, and the report figure is written."""
     run_script("curve_entry.py", tmp_path, "--duration", "2.0")
     numbers = json.loads((tmp_path / "numbers.json").read_text())
-    assert numbers["speed_kmh"] == 30.0 and numbers["radius_m"] == 120.0 and numbers["cant_m"] == 0.025
+    assert numbers["speed_kmh"] == 30.0 and numbers["radius_m"] == 60.0 and numbers["cant_m"] == 0.055
     assert numbers["lateral_balance_max_rel_deviation"] < 0.05
     # the 2.4 m along the inclined track are 2.4 cos(theta) of horizontal chainage on 120 per mille
-    assert numbers["twist_front_bogie_max_m"] == pytest.approx(0.025 / 20.0 * 2.4 * math.cos(math.atan(0.12)), rel=1e-6)
+    assert numbers["twist_front_bogie_max_m"] == pytest.approx(0.055 / 35.0 * 2.4 * math.cos(math.atan(0.12)), rel=1e-6)
     assert numbers["wheelset_lateral_min_m"][0] < -numbers["flange_clearance_m"]
     assert (tmp_path / "report.png").stat().st_size > 10_000
