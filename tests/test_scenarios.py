@@ -7,6 +7,7 @@ writes is checked against physics.
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -106,4 +107,50 @@ def test_rack_entry_script(tmp_path):
     assert n["adhesion_traction_before_entry_n"] == pytest.approx(n["traction_balance_n"], rel=0.01)
     assert 0.0 < n["peak_tooth_force_n"] < n["rack_rated_force_n"]
     assert n["rack_safety"]["rack_entry"]["engaged"]
+
+
+def test_tightest_curve_script(tmp_path):
+    """The tightest-curve scenario, shortened to 1 s (the flanges hold the wheelsets from the start; the car body
+    still swings laterally at its 1 Hz mode). Newton's law across the track over the last 0.5 s: the sum of the
+    lateral wheel forces is the car body's mass times its recorded lateral acceleration plus the other bodies'
+    mass times the closed-form a_q = v_h^2 cos(phi) / R - g cos(theta) sin(phi) (their own lateral accelerations
+    are small with the wheelsets at the flanges), within 1 % of M a_q (measured 0.08 %); normal to it the wheel
+    forces and the mesh's F_z are M (g cos(theta) cos(phi) + v_h^2 sin(phi) / R) within 0.2 % (measured 0.03 %;
+    the gradient case's wheel loads agree to 0.1 %). The leading wheelset runs against the outer rail's flange
+    (displaced beyond the flange clearance), the Y/Q of the report are the EN 14363 ones of rack_safety, the
+    radius respects the line's minimum and the report figure is written."""
+    from rackfem.scenario import load_scenario
+
+    run_script("tightest_curve.py", tmp_path, "--duration", "1.0")
+    numbers = json.loads((tmp_path / "numbers.json").read_text())
+    scenario = load_scenario(SCENARIOS / "tightest_curve.toml")
+    assert numbers["speed_kmh"] == 30.0 and numbers["radius_m"] >= scenario.track.min_curve_radius_m
+    assert numbers["cant_m"] <= scenario.track.max_cant_m
+    assert abs(numbers["lateral_balance_rel_deviation"]) < 0.01
+    assert abs(numbers["normal_balance_rel_deviation"]) < 2e-3
+    assert numbers["wheelset_lateral_steady_m"][0] < -numbers["flange_clearance_m"]
+    assert {"wheelset": 1, "wheel": 2, "rail": "right (outer)"} in numbers["flange_contact"]
+    s = numbers["rack_safety"]
+    assert numbers["y_over_q_2m_max_abs_per_wheel"] == pytest.approx(s["y_over_q"]["max_abs_per_wheel"], rel=1e-9)
+    assert numbers["nadal_limit"] == pytest.approx(s["y_over_q"]["nadal_limit"])
+    assert (tmp_path / "report.png").stat().st_size > 10_000
+
+
+def test_curve_entry_script(tmp_path):
+    """The entry into the line's tightest curve (R = 60 m), shortened to 2 s (the front bogie 5 m into the 35 m
+    transition, the car body entering it). Newton's law across the track along the entry, with the curve's a_q at
+    every body's own chainage (rackfem.simulation.alignment_loads, transitions): the sum of the lateral wheel forces
+    against the car body's mass times its recorded lateral acceleration plus the other bodies' masses times a_q and
+    their own lateral accelerations, 0.1 s means within 5 % of the largest M |a_q| (measured 2.3 %; the
+    bogies' own lateral accelerations are not recorded, their wheelsets' mean stands for them;
+    tests/simulation/test_curving.py: 2.8 % on R = 300 m). The front bogie's twist is the cant ramp's 55 mm / 35 m
+    over the 2.4 m wheelbase (exact on the linear ramp; the chainage is horizontal), the leading wheelset reaches the
+    outer flange, and the report figure is written."""
+    run_script("curve_entry.py", tmp_path, "--duration", "2.0")
+    numbers = json.loads((tmp_path / "numbers.json").read_text())
+    assert numbers["speed_kmh"] == 30.0 and numbers["radius_m"] == 60.0 and numbers["cant_m"] == 0.055
+    assert numbers["lateral_balance_max_rel_deviation"] < 0.05
+    # the 2.4 m along the inclined track are 2.4 cos(theta) of horizontal chainage on 120 per mille
+    assert numbers["twist_front_bogie_max_m"] == pytest.approx(0.055 / 35.0 * 2.4 * math.cos(math.atan(0.12)), rel=1e-6)
+    assert numbers["wheelset_lateral_min_m"][0] < -numbers["flange_clearance_m"]
     assert (tmp_path / "report.png").stat().st_size > 10_000
