@@ -1,11 +1,19 @@
-"""Shared parts of the scenario scripts (not a scenario itself): command line, the validation-speed run."""
+"""Shared parts of the scenario scripts (not a scenario itself): command line, the validation-speed run, a moving mean."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 HERE = Path(__file__).resolve().parent
+
+
+def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving mean over ``n`` samples, over fewer at the ends (no zero padding)."""
+    k = np.ones(min(n, len(x)))
+    return np.convolve(x, k, mode="same") / np.convolve(np.ones(len(x)), k, mode="same")
 
 
 def parse(description: str, default_out: str, workers: bool = True, raw: bool = False) -> argparse.Namespace:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import HERE, parse
+from _common import HERE, moving_mean, parse
 from rackfem.analysis.rack_safety import dq_over_q, nadal_limit, y_over_q_en14363
 from rackfem.scenario import load_scenario
 from rackfem.simulation.alignment_loads import profile_loads_for
@@ -112,12 +112,6 @@ def analyse(scenario, result, speed_kmh: float) -> tuple[dict, dict]:
               "kappa_front": al.curvature_per_m(s_body[:, ws[0]]), "kappa_rear": al.curvature_per_m(s_body[:, ws[-1]]),
               "cant_front": cant_ws[:, 0], "cant_rear": cant_ws[:, -1], "n_mean": n}
     return numbers, series
-
-
-def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
-    """Centred moving mean over ``n`` samples, over fewer at the ends (no zero padding)."""
-    k = np.ones(min(n, len(x)))
-    return np.convolve(x, k, mode="same") / np.convolve(np.ones(len(x)), k, mode="same")
 
 
 def plot(path: Path, scenario, numbers: dict, s: dict) -> None:

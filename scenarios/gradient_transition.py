@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import HERE, parse
+from _common import HERE, moving_mean, parse
 from rackfem.analysis.rack_safety import engagement_limit_m, working_depth_m
 from rackfem.gear.strub import StrubGeometry
 from rackfem.scenario import load_scenario
@@ -69,12 +69,6 @@ def run(toml: Path, out_dir: Path, duration_s: float | None) -> dict:
     (out_dir / "numbers.json").write_text(json.dumps(numbers, indent=2))
     plot(out_dir / "report.png", qs, t, keep, fn, normal, depth, result, geometry, scenario, speed)
     return numbers
-
-
-def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
-    """Centred moving mean over ``n`` samples, over fewer at the ends (no zero padding)."""
-    k = np.ones(min(n, len(x)))
-    return np.convolve(x, k, mode="same") / np.convolve(np.ones(len(x)), k, mode="same")
 
 
 def plot(path: Path, qs: dict, t, keep, fn, normal, depth, result, geometry, scenario, speed) -> None:

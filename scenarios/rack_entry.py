@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import HERE, parse
+from _common import HERE, moving_mean, parse
 from rackfem.analysis.rack_safety import working_depth_m
 from rackfem.gear.mesh_force import PinionRackMesh
 from rackfem.gear.rack_entry import ON_TOOTH_TOP, IN_GAP, drop_distance_m
@@ -26,12 +26,6 @@ from rackfem.simulation.drive import balance_tractive_force_n
 from rackfem.simulation.run import run_two_stage
 
 MEAN_S = 0.1  # moving means over whole periods of the tooth ripple (2.8 of them at 10 km/h) for the traction curves
-
-
-def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
-    """Centred moving mean over ``n`` samples, over fewer at the ends (no zero padding)."""
-    k = np.ones(min(n, len(x)))
-    return np.convolve(x, k, mode="same") / np.convolve(np.ones(len(x)), k, mode="same")
 
 
 def run(toml: Path, out_dir: Path, duration_s: float | None) -> dict:

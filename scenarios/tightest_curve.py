@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import HERE, parse
+from _common import HERE, moving_mean, parse
 from rackfem.analysis.rack_safety import dq_over_q, nadal_limit, y_over_q_en14363
 from rackfem.gear.strub import StrubGeometry
 from rackfem.scenario import load_scenario
@@ -162,12 +162,6 @@ def analyse(scenario, result, speed_kmh: float) -> tuple[dict, dict]:
               "lat": np.column_stack([result[f"wheelset_{n}_lateral_displacement"] for n in range(1, 5)]), "q": q,
               "fn": fn, "fn_qs": qs["mesh_normal_force_n"], "acc_y": sign * acc_y, "n_mean": max(1, int(round(0.1 * fs)))}
     return numbers, series
-
-
-def moving_mean(x: np.ndarray, n: int) -> np.ndarray:
-    """Centred moving mean over ``n`` samples, over fewer at the ends (no zero padding)."""
-    k = np.ones(min(n, len(x)))
-    return np.convolve(x, k, mode="same") / np.convolve(np.ones(len(x)), k, mode="same")
 
 
 def plot(path: Path, scenario, numbers: dict, s: dict) -> None:

@@ -42,6 +42,18 @@ log = logging.getLogger(__name__)
 GRAVITY_M_PER_S2 = 9.81  # as rackfem.vehicle.builder
 
 
+def pinion_drive_state(coupling, mbs) -> tuple[float, float, float, float]:
+    """The pinion spin ``phi`` and its rate, and the pitch ``beta`` of the pinion's bogie and its rate,
+    at the start of the step (rad, rad/s): the ends of the drive line."""
+    veh = coupling.vehicle
+    sd = mbs.systemData
+    q = sd.GetODE2Coordinates(copy=False)
+    qd = sd.GetODE2Coordinates_t(copy=False)
+    si = veh.spin_index
+    pb = int(veh.ode2_index[1 + veh.layout.pinion_bogie_index]) + 4
+    return float(q[si]), float(qd[si]), float(q[pb]), float(qd[pb])
+
+
 def pitch_radius_m(scenario) -> float:
     """Pinion pitch radius ``z p / (2 pi)`` (m)."""
     return scenario.rack.pinion_teeth * scenario.rack.pitch_m / (2.0 * math.pi)
@@ -343,14 +355,8 @@ class DriveControl:
         if t < t0:
             return 0.0
         veh = coupling.vehicle
-        sd = mbs.systemData
-        q = sd.GetODE2Coordinates(copy=False)
-        qd = sd.GetODE2Coordinates_t(copy=False)
-        si = veh.spin_index
-        pb = int(veh.ode2_index[1 + veh.layout.pinion_bogie_index]) + 4
-        phi, phi_dot = float(q[si]), float(qd[si])
-        beta, beta_dot = float(q[pb]), float(qd[pb])
-        x = float(q[coupling.vidx[0, 0]])
+        phi, phi_dot, beta, beta_dot = pinion_drive_state(coupling, mbs)
+        x = float(mbs.systemData.GetODE2Coordinates(copy=False)[coupling.vidx[0, 0]])
         k = veh.drive_stiffness_n_m_per_rad
         c = veh.drive_damping_n_m_s_per_rad
         if not self.started:

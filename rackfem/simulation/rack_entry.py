@@ -35,7 +35,7 @@ import numpy as np
 
 from rackfem.gear.rack_entry import BEFORE_ENTRY, ON_TOOTH_TOP, RackEntryLaw
 from rackfem.simulation.coupling import DriveSchedule
-from rackfem.simulation.drive import DriveControl
+from rackfem.simulation.drive import DriveControl, pinion_drive_state
 
 log = logging.getLogger(__name__)
 
@@ -99,13 +99,7 @@ class EntryDriveControl(DriveControl):
         if t < self.schedule.t_run_start_s or t < te:
             return 0.0
         veh = coupling.vehicle
-        sd = mbs.systemData
-        q = sd.GetODE2Coordinates(copy=False)
-        qd = sd.GetODE2Coordinates_t(copy=False)
-        si = veh.spin_index
-        pb = int(veh.ode2_index[1 + veh.layout.pinion_bogie_index]) + 4
-        phi, phi_dot = float(q[si]), float(qd[si])
-        beta, beta_dot = float(q[pb]), float(qd[pb])
+        phi, phi_dot, beta, beta_dot = pinion_drive_state(coupling, mbs)
         k, c = veh.drive_stiffness_n_m_per_rad, veh.drive_damping_n_m_s_per_rad
         if not self.free:
             self._free_rotor(beta, beta_dot, t)
