@@ -192,6 +192,8 @@ class TrainTrackCoupling:
         self.wheel_beam = topo.wheel_rail                    # left rail 0, right rail 1
         self.wheel_lat = lay.wheel_lateral_m                 # nominal contact offset along the axle
         self.rail_lat = lay.rail_crown_lateral_m * np.where(self.wheel_beam == 0, 1.0, -1.0)  # rail head centrelines under the wheels
+        self.wheel_side = np.ascontiguousarray(np.where(self.wheel_beam == 0, 1.0, -1.0))  # +1 left, -1 right
+        self._no_curvature = np.zeros(nw)                    # the track's yaw rate per unit speed off a curve
         self.n_vehicle = 6 * len(vehicle.nodes)
         self.r0 = lay.wheel_radius_m
         self.state = CouplingState.for_topology(topo)
@@ -507,21 +509,29 @@ class TrainTrackCoupling:
             self.profile_loads.add_curving_kinematics(kin, centre[:, 0], np.sign(self.wheel_lat))
         out = self.wheel_rail.evaluate_stacked(kin)
         fx, fy, fz = out.creep_force_long_n, out.force_y_n, out.force_z_n          # (2, n_wheels) tread, flange
-        # contact points relative to the wheelset centre (track frame)
-        px = r_c[:, 0]
+        # contact points relative to the wheelset centre (track frame); x: the lead where the contact normal
+        # meets the axle (kernels.contact_lead_x): the normal force does no work on the spin of a yawed
+        # wheelset and the creep forces work on the slip of their creepages (docs/model.md, "Wheel-rail contact")
         py = (self.rail_lat + vl - p8[:, 1])[None, :] + out.contact_lateral_m
         pz = (w[:nw] - p8[:, 2])[None, :] - out.contact_depth_m
+        ny = -self.wheel_side * np.sin(out.contact_angle_rad)
+        nz = np.cos(out.contact_angle_rad)
+        px = axle[:, 0] * (py * nz - pz * ny) / (nz * axle[:, 1] - ny * axle[:, 2])
         Fw = np.empty((nw, 3))
         Fw[:, 0] = fx[0] + fx[1]
         Fw[:, 1] = fy[0] + fy[1]
         Fw[:, 2] = fz[0] + fz[1]
         Tw = np.empty((nw, 3))
         Tw[:, 0] = (py * fz - pz * fy).sum(axis=0)
-        Tw[:, 1] = (pz * fx).sum(axis=0) - px * Fw[:, 2]
-        Tw[:, 2] = px * Fw[:, 1] - (py * fx).sum(axis=0)
+        Tw[:, 1] = (pz * fx - px * fz).sum(axis=0)
+        Tw[:, 2] = (px * fy - py * fx).sum(axis=0)
         F4 = Fw[0::2] + Fw[1::2]
         T4 = Tw[0::2] + Tw[1::2]
         f_v[self.wheelset_rows, 0:3] = F4
+        # in a curve the creepages hold the track's yaw rate kappa' v (add_curving_kinematics): the contact yaw
+        # moment works on it, so the wheelset's x force gains kappa' T_z (the curve resistance of the creep forces)
+        kappa_w = self._track_yaw_per_m(centre[:, 0])
+        f_v[self.wheelset_rows, 0] += (kappa_w * Tw[:, 2])[0::2] + (kappa_w * Tw[:, 2])[1::2]
         f_v[self.wheelset_rows, 3:6] = np.einsum("nji,nj->ni", R_ws, T4)      # body-frame torques (Lie-group nodes)
         st.wheel_normal_n = Fw[:, 2]
         st.wheel_lateral_n = Fw[:, 1]
@@ -584,6 +594,14 @@ class TrainTrackCoupling:
         st.t = t
         return f_v.ravel(), f_t
 
+    def _track_yaw_per_m(self, x_m: np.ndarray) -> np.ndarray:
+        """The track's yaw rate per unit speed, ``kappa' = cos(theta)^2 cos(phi) kappa`` (1/m), at the wheels'
+        track coordinates ``x_m`` (:meth:`ProfileLoads.track_yaw_rate_rad_per_s`); zeros off a curve."""
+        pl = self.profile_loads
+        if pl is None or not pl.curved or (not pl.varying and pl.plan_curvature_per_m == 0.0):
+            return self._no_curvature
+        return np.ascontiguousarray(np.broadcast_to(pl.track_yaw_rate_rad_per_s(x_m, 1.0), x_m.shape), dtype=float)
+
     def _depth(self, depth: np.ndarray) -> np.ndarray:
         """The contact depth (2, 1) broadcast to (2, n_wheels), cached (it is a shared constant of the contact).
 
@@ -629,9 +647,10 @@ class TrainTrackCoupling:
         self._wr_out = out
         f_v = np.zeros((len(self.vidx), 6))
         Fw = b["Fw"]
-        kernels.wheel_loads(q, self.vidx, self.ref_pos, self.rail_lat, b["R5"], b["r_c"], b["w9"], b["vl8"],
+        kernels.wheel_loads(q, self.vidx, self.ref_pos, self.rail_lat, b["R5"], b["w9"], b["vl8"],
                             out.creep_force_long_n, out.force_y_n, out.force_z_n,
-                            out.contact_lateral_m, self._depth(out.contact_depth_m), Fw, f_v, self.moving_rows)
+                            out.contact_lateral_m, self._depth(out.contact_depth_m), out.contact_angle_rad, self.wheel_side,
+                            self._track_yaw_per_m(b["centre"][:, 0]), Fw, f_v, self.moving_rows)
         st.wheel_normal_n = Fw[:, 2].copy()
         st.wheel_lateral_n = Fw[:, 1].copy()
         st.wheel_longitudinal_n = Fw[:, 0].copy()

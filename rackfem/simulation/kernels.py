@@ -143,11 +143,35 @@ def pre_contact(q, qd, vidx, ref_pos, wheel_lat, r0, track_ode2, beam_dofs, poin
 
 
 @njit_cached
-def wheel_loads(q, vidx, ref_pos, rail_lat, R5, r_c, w9, vl8, fx, fy, fz, lat, depth, Fw, f_v, moving):
+def contact_lead_x(ax: float, ay: float, az: float, py: float, pz: float, angle: float, side_sign: float) -> float:
+    """x of the contact point (from the wheelset centre, track frame) where the contact normal meets the axle.
+
+    The rail is straight along x: its contact normal ``n = (0, -side sin(delta), cos(delta))`` holds for any
+    x along the contact line at lateral ``py`` and height ``pz``. On a wheel (a body of revolution) the
+    normal passes through the axle ``a``; so the point is the x with ``(r x n) . a = 0``::
+
+        x = a_x (p_y n_z - p_z n_y) / (n_z a_y - n_y a_z)
+
+    ``-psi (p_y - side r tan(delta))`` for a yawed axle: the wheel-centre offset ``-psi l`` and the classical
+    lead ``side psi r tan(delta)`` of the flange contact (21 mm at 70 deg, r = 0.39 m, 20 mrad). Applied
+    there, the normal force has no moment about the axle (it does no work on the spin) and the creep
+    forces work on the slip of the creepages (docs/model.md, "Wheel-rail contact").
+    """
+    ny = -side_sign * math.sin(angle)
+    nz = math.cos(angle)
+    return ax * (py * nz - pz * ny) / (nz * ay - ny * az)
+
+
+@njit_cached
+def wheel_loads(q, vidx, ref_pos, rail_lat, R5, w9, vl8, fx, fy, fz, lat, depth, angle, side_sign, kappa_w, Fw, f_v, moving):
     """Total wheel forces (n_wheels, 3) and the wheelset generalized forces (rows ``moving[:n_wheelsets]`` of ``f_v``).
 
     Torques about the wheelset centre of both contact points (tread, flange) of each wheel,
     turned into body-frame torques (Lie-group nodes); wheels ``2 ws`` and ``2 ws + 1`` are on wheelset ``ws``.
+    Each point's force acts at its lead (:func:`contact_lead_x`: the normal through the axle, ``angle`` the
+    contact angles, ``side_sign`` +1 left); ``kappa_w`` (n_wheels,) the track's yaw rate per unit speed at each
+    wheel (0 off a curve): the wheel's yaw moment times it is added to the wheelset's x force
+    (:meth:`~rackfem.simulation.coupling.TrainTrackCoupling.evaluate_reference`, docs/model.md "Curves").
     """
     for ws in range(Fw.shape[0] // 2):
         tx = 0.0
@@ -156,32 +180,39 @@ def wheel_loads(q, vidx, ref_pos, rail_lat, R5, r_c, w9, vl8, fx, fy, fz, lat, d
         fsum0 = 0.0
         fsum1 = 0.0
         fsum2 = 0.0
+        curving = 0.0
         n = moving[ws]
         i0 = vidx[n, 0]
         py0 = ref_pos[n, 1] + q[i0 + 1]
         pz0 = ref_pos[n, 2] + q[i0 + 2]
+        ax = R5[ws, 0, 1]
+        ay = R5[ws, 1, 1]
+        az = R5[ws, 2, 1]
         for side in range(2):
             p = 2 * ws + side
-            px = r_c[p, 0]
             a0 = 0.0
             a1 = 0.0
             a2 = 0.0
+            tzp = 0.0
             for c in range(2):
                 py = rail_lat[p] + vl8[p] - py0 + lat[c, p]
                 pz = w9[p] - pz0 - depth[c, p]
+                px = contact_lead_x(ax, ay, az, py, pz, angle[c, p], side_sign[p])
                 tx += py * fz[c, p] - pz * fy[c, p]
                 ty += pz * fx[c, p] - px * fz[c, p]
-                tz += px * fy[c, p] - py * fx[c, p]
+                tzp += px * fy[c, p] - py * fx[c, p]
                 a0 += fx[c, p]
                 a1 += fy[c, p]
                 a2 += fz[c, p]
+            tz += tzp
+            curving += kappa_w[p] * tzp
             Fw[p, 0] = a0
             Fw[p, 1] = a1
             Fw[p, 2] = a2
             fsum0 += a0
             fsum1 += a1
             fsum2 += a2
-        f_v[n, 0] = fsum0
+        f_v[n, 0] = fsum0 + curving
         f_v[n, 1] = fsum1
         f_v[n, 2] = fsum2
         for a in range(3):

@@ -1,0 +1,109 @@
+"""Where and how the wheel-rail forces act on a yawed wheelset (rackfem.simulation.coupling, both paths).
+
+The rail is straight along x, so its contact normal ``n = (0, -side sin(delta), cos(delta))`` and the creep
+directions ``t_x = (1, 0, 0)``, ``t_y = (0, cos(delta), side sin(delta))`` are the track frame's, and the
+creepages are the slip of the wheel against the rail in these directions. On the wheel, a body of
+revolution, the normal passes through the axle: the forces act at the contact point's lead
+``x = -psi (p_y - side r tan(delta))`` (:func:`rackfem.simulation.kernels.contact_lead_x`), where the normal force
+has no moment about the axle and the creep forces' moment about it is the one their creepages' spin
+terms imply (docs/model.md, "Wheel-rail contact"). In a curve the wheelset's x force also carries
+``kappa' T_z`` (the contact yaw moment at the track's yaw rate, docs/model.md "Curves").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rackfem.excitation.builder import SMOOTH
+from rackfem.scenario import apply_overrides, default_scenario
+from rackfem.simulation.system import build_system, static_wheel_load_n
+from rackfem.vehicle.builder import VehicleModel, rotation_matrices
+
+SPEED_M_S = 30.0 / 3.6
+YAW_RAD = -0.020         # the tightest curve's leading wheelset (docs/model.md, "Tightest curve")
+LATERAL_M = -0.0094      # towards the right rail: its flange in contact (clearance 9 mm)
+RADIUS_M = 120.0
+
+
+def _yawed_state(radius_m: float | None):
+    """Wheelset 1 of a system at 30 km/h, pressed onto its rails by the static load, displaced towards the
+    right rail into flange contact and yawed by YAW_RAD, rolling with a small longitudinal creepage."""
+    over = {"irregularity": SMOOTH}
+    if radius_m is not None:
+        over["track"] = {"alignment": [{"type": "curve", "length_m": 3000.0, "radius_m": radius_m}]}
+    sc = apply_overrides(default_scenario(), over, "test")
+    system = build_system(sc, SPEED_M_S)
+    system.start_running(SPEED_M_S, 0.0)
+    c = system.coupling
+    q = np.array(system.mbs.systemData.GetODE2Coordinates())
+    qd = np.array(system.mbs.systemData.GetODE2Coordinates_t())
+    i0 = int(system.vehicle.ode2_index[VehicleModel.WS1])
+    c.evaluate(q, qd, 0.0)
+    q[i0 + 2] += float(c.wheel_rail.static_vertical_gap_m(static_wheel_load_n(sc))) + c._buf["w9"][:2].mean()
+    q[i0 + 1] += LATERAL_M
+    q[i0 + 5] = YAW_RAD                                    # rotation vector about z: the axle yawed by psi
+    qd[i0] = SPEED_M_S
+    qd[i0 + 4] = SPEED_M_S / sc.contact.wheel_radius_m * (1.0 + 2e-4)  # body-frame spin about the axle
+    return sc, system, c, q, qd, i0
+
+
+@pytest.mark.parametrize("radius_m", [None, RADIUS_M], ids=["straight", "curve"])
+def test_yawed_wheelset_forces_against_a_hand_calculation(radius_m):
+    """Wheelset 1 yawed by -20 mrad with its right flange in contact, both paths.
+
+    (a) The numba kernels equal the numpy reference (1e-12 of the largest force: round-off).
+    (b) The moment about the axle (the body-frame y torque) is that of the creep forces alone,
+        ``-sum r_p (F_x + psi F_y / cos(delta_p))`` (the hand calculation, small angles: the spin terms of
+        the creepages ``-Omega r_p`` and ``-Omega r_p psi / cos(delta)``), within 1e-3 relative (terms of
+        order psi^2 = 4e-4). The flange's normal force, applied in the axle plane, had the moment
+        ``psi r N sin(delta)`` (about 300 N m here, against a creep moment of 3 kN m): that is asserted absent.
+    (c) The yaw moment about the wheelset centre uses the flange lead ``side psi r tan(delta)`` (21 mm):
+        ``T_z = sum (x_p F_y,track - p_y F_x)`` with ``x_p = -psi (p_y - side r_p tan(delta_p))``, 1e-3.
+    (d) The x force is the sum of the creep forces, plus ``kappa' T_z`` in the curve (``kappa' = cos(theta)^2 / R``
+        without cant: the track's yaw rate per unit speed on the default 120 per mille), to 1e-9 of the largest force.
+    """
+    sc, system, c, q, qd, i0 = _yawed_state(radius_m)
+    fv, ft = (a.copy() for a in c.evaluate(q, qd, 0.0))
+    out = c._wr_out
+    N = np.array(out.normal_force_n)[:, :2]
+    assert N[1, 1] > 10e3 and N[1, 0] == 0.0, N          # right wheel (1): flange in contact; left: tread only
+    fv_ref, ft_ref = c.evaluate_reference(q, qd, 0.0)
+    scale = np.abs(fv_ref).max()
+    np.testing.assert_allclose(fv, fv_ref, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(ft, ft_ref, rtol=0, atol=1e-12 * np.abs(ft_ref).max())
+
+    out = c._wr_out  # the reference's contact result (same values)
+    fx = np.array(out.creep_force_long_n)[:, :2]
+    fy = np.array(out.creep_force_lat_n)[:, :2]
+    fyt = np.array(out.force_y_n)[:, :2]
+    delta = np.array(out.contact_angle_rad)[:, :2]
+    side = np.array([1.0, -1.0])[None, :]
+    # contact point relative to the wheelset centre: lateral p_y and height p_z (= -r_p) as the coupling has them
+    y0, z0 = c.ref_pos[VehicleModel.WS1, 1] + q[i0 + 1], c.ref_pos[VehicleModel.WS1, 2] + q[i0 + 2]
+    py = (c.rail_lat[:2] + c._buf["vl8"][:2] - y0)[None, :] + np.array(out.contact_lateral_m)[:, :2]
+    pz = (c._buf["w9"][:2] - z0)[None, :] - np.broadcast_to(out.contact_depth_m, (2, c.n_wheels))[:, :2]
+    r_p = -pz
+    R = rotation_matrices(q[i0 + 3:i0 + 6][None, :])[0]
+    psi = math.atan2(-R[0, 1], R[1, 1])
+    assert psi == pytest.approx(YAW_RAD, rel=1e-12)
+
+    t_body = fv.reshape(-1, 6)[VehicleModel.WS1, 3:6]
+    axle_hand = float(-(r_p * (fx + psi * fy / np.cos(delta))).sum())
+    assert t_body[1] == pytest.approx(axle_hand, rel=1e-3)
+    normal_moment = abs(psi) * float((r_p * N * np.sin(delta))[1, 1])
+    assert normal_moment > 0.05 * abs(axle_hand) and abs(t_body[1] - axle_hand) < 0.01 * normal_moment
+
+    x_lead = -psi * (py - side * r_p * np.tan(delta))
+    assert x_lead[1, 1] - (-psi * py[1, 1]) == pytest.approx(-psi * 0.39 * math.tan(math.radians(70.0)), rel=0.05)  # 21 mm
+    tz_hand = float((x_lead * fyt - py * fx).sum())
+    t_global = R @ t_body
+    assert t_global[2] == pytest.approx(tz_hand, rel=1e-3)
+
+    kappa = 0.0 if radius_m is None else math.cos(sc.track.gradient_rad) ** 2 / radius_m
+    fx_ws = fv.reshape(-1, 6)[VehicleModel.WS1, 0]
+    assert fx_ws == pytest.approx(float(fx.sum()) + kappa * t_global[2], abs=1e-9 * scale)
+    if radius_m is not None:
+        assert abs(kappa * t_global[2]) > 1.0  # the curve term is there (tens of N)
