@@ -24,7 +24,8 @@ from rackfem.vehicle.builder import VehicleModel, rotation_matrices
 
 SPEED_M_S = 30.0 / 3.6
 YAW_RAD = -0.020         # the tightest curve's leading wheelset (docs/model.md, "Tightest curve")
-LATERAL_M = -0.0094      # towards the right rail: its flange in contact (clearance 9 mm)
+LATERAL_M = -0.0094      # towards the right rail: its flange in contact (clearance 9 mm); adjusted below
+FLANGE_GAP_M = -7e-5     # the flange's overlap: a flange normal force of about 40 kN
 RADIUS_M = 120.0
 
 
@@ -43,10 +44,22 @@ def _yawed_state(radius_m: float | None):
     i0 = int(system.vehicle.ode2_index[VehicleModel.WS1])
     c.evaluate(q, qd, 0.0)
     q[i0 + 2] += float(c.wheel_rail.static_vertical_gap_m(static_wheel_load_n(sc))) + c._buf["w9"][:2].mean()
+    c.evaluate(q, qd, 0.0)
+    tread_gap = float(c._wr_out.normal_gap_m[0, 0])        # the static load's gap of a centred wheel
     q[i0 + 1] += LATERAL_M
     q[i0 + 5] = YAW_RAD                                    # rotation vector about z: the axle yawed by psi
     qd[i0] = SPEED_M_S
     qd[i0 + 4] = SPEED_M_S / sc.contact.wheel_radius_m * (1.0 + 2e-4)  # body-frame spin about the axle
+    # height, roll and lateral position: both treads at the static gap, the right flange FLANGE_GAP_M in contact
+    arm = float(c.wheel_lat[0])
+    sin_f = math.sin(math.radians(sc.contact.flange_angle_deg))
+    for _ in range(8):
+        c.evaluate(q, qd, 0.0)
+        g = np.array(c._wr_out.normal_gap_m)[:, :2]
+        e_left, e_right = g[0, 0] - tread_gap, g[0, 1] - tread_gap
+        q[i0 + 2] -= 0.5 * (e_left + e_right)
+        q[i0 + 3] -= 0.5 * (e_left - e_right) / arm
+        q[i0 + 1] -= (g[1, 1] - e_right - FLANGE_GAP_M) / sin_f
     return sc, system, c, q, qd, i0
 
 
@@ -57,13 +70,24 @@ def test_yawed_wheelset_forces_against_a_hand_calculation(radius_m):
     (a) The numba kernels equal the numpy reference (1e-12 of the largest force: round-off).
     (b) The moment about the axle (the body-frame y torque) is that of the creep forces alone,
         ``-sum r_p (F_x + psi F_y / cos(delta_p))`` (the hand calculation, small angles: the spin terms of
-        the creepages ``-Omega r_p`` and ``-Omega r_p psi / cos(delta)``), within 1e-3 relative (terms of
-        order psi^2 = 4e-4). The flange's normal force, applied in the axle plane, had the moment
-        ``psi r N sin(delta)`` (about 300 N m here, against a creep moment of 3 kN m): that is asserted absent.
+        the creepages ``-Omega r_p`` and ``-Omega r_p psi / cos(delta)``), within 3e-3 relative (measured 9e-4:
+        the hand formula leaves out the roll's ``phi T_z``, 1.4e-3 here, and terms of order psi^2 = 4e-4). The flange's normal force, applied in the axle plane, had the moment
+        ``psi r N sin(delta)`` (313 N m here, against the creep forces' 1.8 kN m): that is asserted absent.
     (c) The yaw moment about the wheelset centre uses the flange lead ``side psi r tan(delta)`` (21 mm):
-        ``T_z = sum (x_p F_y,track - p_y F_x)`` with ``x_p = -psi (p_y - side r_p tan(delta_p))``, 1e-3.
+        ``T_z = sum (x_p F_y,track - p_y F_x)`` with ``x_p = -psi (p_y - side r_p tan(delta_p))``, within 5e-3
+        relative: the hand formula leaves out the wheelset's roll phi (0.9 mrad here), which changes the
+        flange's lead by ``tan(delta) phi`` = 2.4e-3 relative (measured 1.2e-3 on T_z).
     (d) The x force is the sum of the creep forces, plus ``kappa' T_z`` in the curve (``kappa' = cos(theta)^2 / R``
         without cant: the track's yaw rate per unit speed on the default 120 per mille), to 1e-9 of the largest force.
+    (e) Work consistency: the power of the generalized forces on the wheelset's velocities (``F_x V + T_y Omega``;
+        the gap rate is zero in this state) is minus the creep law's dissipation ``-sum V (F_x xi_x + F_y xi_y)``
+        (the laws have no spin moment), within 3e-3 relative (measured 1.2e-3): the creepages use the profile's
+        rolling radius ``r_0 + lambda y``, the moments the contact point's height below the wheelset centre,
+        which differ by up to 0.8 mm of 380 mm here (the wheel's roll and conical offset), besides the
+        creepages' linearisation in psi (psi^2 / 2 = 2e-4). Applied in the axle plane (as before the lead was
+        introduced) the same forces had the power +1.1 kW against the law's -10.2 kW: the flange's normal
+        force had the moment ``psi r N sin(delta)`` about the axle (313 N m, 6.9 kW at Omega = 22 rad/s) and its
+        lateral creep force worked on ``cos(delta) s_y`` instead of ``s_y / cos(delta)``.
     """
     sc, system, c, q, qd, i0 = _yawed_state(radius_m)
     fv, ft = (a.copy() for a in c.evaluate(q, qd, 0.0))
@@ -75,7 +99,6 @@ def test_yawed_wheelset_forces_against_a_hand_calculation(radius_m):
     np.testing.assert_allclose(fv, fv_ref, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(ft, ft_ref, rtol=0, atol=1e-12 * np.abs(ft_ref).max())
 
-    out = c._wr_out  # the reference's contact result (same values)
     fx = np.array(out.creep_force_long_n)[:, :2]
     fy = np.array(out.creep_force_lat_n)[:, :2]
     fyt = np.array(out.force_y_n)[:, :2]
@@ -88,11 +111,11 @@ def test_yawed_wheelset_forces_against_a_hand_calculation(radius_m):
     r_p = -pz
     R = rotation_matrices(q[i0 + 3:i0 + 6][None, :])[0]
     psi = math.atan2(-R[0, 1], R[1, 1])
-    assert psi == pytest.approx(YAW_RAD, rel=1e-12)
+    assert psi == pytest.approx(YAW_RAD, abs=1e-6)  # the rotation vector also holds the roll (0.9 mrad)
 
     t_body = fv.reshape(-1, 6)[VehicleModel.WS1, 3:6]
     axle_hand = float(-(r_p * (fx + psi * fy / np.cos(delta))).sum())
-    assert t_body[1] == pytest.approx(axle_hand, rel=1e-3)
+    assert t_body[1] == pytest.approx(axle_hand, rel=3e-3)
     normal_moment = abs(psi) * float((r_p * N * np.sin(delta))[1, 1])
     assert normal_moment > 0.05 * abs(axle_hand) and abs(t_body[1] - axle_hand) < 0.01 * normal_moment
 
@@ -100,10 +123,16 @@ def test_yawed_wheelset_forces_against_a_hand_calculation(radius_m):
     assert x_lead[1, 1] - (-psi * py[1, 1]) == pytest.approx(-psi * 0.39 * math.tan(math.radians(70.0)), rel=0.05)  # 21 mm
     tz_hand = float((x_lead * fyt - py * fx).sum())
     t_global = R @ t_body
-    assert t_global[2] == pytest.approx(tz_hand, rel=1e-3)
+    assert t_global[2] == pytest.approx(tz_hand, rel=5e-3)
 
     kappa = 0.0 if radius_m is None else math.cos(sc.track.gradient_rad) ** 2 / radius_m
     fx_ws = fv.reshape(-1, 6)[VehicleModel.WS1, 0]
     assert fx_ws == pytest.approx(float(fx.sum()) + kappa * t_global[2], abs=1e-9 * scale)
     if radius_m is not None:
         assert abs(kappa * t_global[2]) > 1.0  # the curve term is there (tens of N)
+
+    V = c._kin[6, :2]
+    dissipated = -float(((fx * np.array(out.creepage_long)[:, :2] + fy * np.array(out.creepage_lat)[:, :2]) * V).sum())
+    assert dissipated > 0.0
+    power = fx_ws * qd[i0] + t_body[1] * qd[i0 + 4]
+    assert power == pytest.approx(-dissipated, rel=3e-3)
