@@ -136,3 +136,56 @@ def test_yawed_wheelset_forces_against_a_hand_calculation(radius_m):
     assert dissipated > 0.0
     power = fx_ws * qd[i0] + t_body[1] * qd[i0 + 4]
     assert power == pytest.approx(-dissipated, rel=3e-3)
+
+
+def test_power_balance_in_the_tightest_steady_curve(monkeypatch):
+    """The traction pays for what the contacts dissipate: scenarios/tightest_curve.toml (R = 120 m, cant 25 mm,
+    120 per mille, 30 km/h; the leading wheelset against its flange at an angle of attack of -20 mrad).
+
+    Over the record (0.6 s after a 0.3 s run-in: one period of the car's 1.7 Hz longitudinal swing), the
+    contacts' resistance by Newton, ``F_mesh - M g sin(theta) - R(v) - sum m_i dv_i / dt`` (the mean force
+    along the track beyond the gradient, the running resistance and the bodies' momentum change), times the
+    speed equals the power the creep law dissipates, ``-sum V (F_x xi_x + F_y xi_y)`` at every contact (no spin
+    moment in the laws), plus the power the contact forces put into the track, ``-sum F . v_rail``. Tolerance 4 %
+    of the dissipation (measured 1.6 %): the record's mean holds the decaying start transient (its momentum is
+    corrected, the spring energy and the suspension and Hunt-Crossley dampers' dissipation of the swing are
+    not) and the contact geometry's 2e-3 difference of lever and rolling radius (test above). With the forces in
+    the axle plane and without ``kappa' T_z`` the traction paid nothing (-20 W against 17.9 kW dissipated)."""
+    from rackfem.scenario import load_scenario
+    from rackfem.simulation import coupling as coupling_module
+    from rackfem.simulation.run import run_two_stage
+    from rackfem.vehicle.builder import GRAVITY_M_PER_S2
+    from rackfem.vehicle.topology import VehicleTopology
+    from tests.conftest import SCENARIOS_DIR
+
+    rows = []
+    evaluate = coupling_module.TrainTrackCoupling.evaluate
+
+    def recording(self, q, qd, t):
+        f_v, f_t = evaluate(self, q, qd, t)
+        out = self._wr_out
+        v = self._kin[6]
+        dissipated = -float(((np.asarray(out.creep_force_long_n) * np.asarray(out.creepage_long)
+                              + np.asarray(out.creep_force_lat_n) * np.asarray(out.creepage_lat)) * v[None, :]).sum())
+        fw = self._buf["Fw"]
+        to_track = -float((fw[:, 1] * self.rail_vy_raw + fw[:, 2] * self._buf["wd9"][:self.n_wheels]).sum())
+        rows.append((t, dissipated, to_track, float(self.state.pinion_mesh_fx_n.sum()), self.state.resistance_n,
+                     *qd[self.vidx[:, 0]]))
+        return f_v, f_t
+
+    monkeypatch.setattr(coupling_module.TrainTrackCoupling, "evaluate", recording)
+    sc = apply_overrides(load_scenario(SCENARIOS_DIR / "tightest_curve.toml"), {"solver": {"run_in_s": 0.3, "run_in_max_s": 0.3}},
+                         "test")
+    duration = 0.6
+    run_two_stage(sc, 30.0 / 3.6, duration)
+    a = np.array(rows)
+    w = a[a[:, 0] >= a[-1, 0] - duration]
+    m = np.array([b.mass_kg for b in VehicleTopology.from_scenario(sc).bodies])
+    vel = w[:, 5:]
+    inertia = float(m @ (vel[-1] - vel[0])) / (w[-1, 0] - w[0, 0])
+    gradient = m.sum() * GRAVITY_M_PER_S2 * math.sin(sc.track.gradient_rad)
+    resistance = w[:, 3].mean() - gradient - w[:, 4].mean() - inertia
+    speed = float((vel @ m).mean() / m.sum())
+    dissipated, to_track = w[:, 1].mean(), w[:, 2].mean()
+    assert dissipated > 10e3                                   # 17.7 kW: the flange contact in the curve
+    assert resistance * speed == pytest.approx(dissipated + to_track, rel=0.04)
