@@ -29,10 +29,10 @@ FLANGE_GAP_M = -7e-5     # the flange's overlap: a flange normal force of about 
 RADIUS_M = 120.0
 
 
-def _yawed_state(radius_m: float | None):
+def _yawed_state(radius_m: float | None, contact: dict | None = None):
     """Wheelset 1 of a system at 30 km/h, pressed onto its rails by the static load, displaced towards the
     right rail into flange contact and yawed by YAW_RAD, rolling with a small longitudinal creepage."""
-    over = {"irregularity": SMOOTH}
+    over = {"irregularity": SMOOTH, "contact": contact or {}}
     if radius_m is not None:
         over["track"] = {"alignment": [{"type": "curve", "length_m": 3000.0, "radius_m": radius_m}]}
     sc = apply_overrides(default_scenario(), over, "test")
@@ -136,6 +136,25 @@ def test_yawed_wheelset_forces_against_a_hand_calculation(radius_m):
     assert dissipated > 0.0
     power = fx_ws * qd[i0] + t_body[1] * qd[i0 + 4]
     assert power == pytest.approx(-dissipated, rel=3e-3)
+
+
+def test_yawed_wheelset_on_table_profiles_kernels_equal_reference():
+    """The S1002 wheel on the 54E1-like rail (a contact table: the contact angles change per step and point):
+    wheelset 1 yawed and displaced towards the right rail as above, in the curve; the numba kernels equal the
+    numpy reference to 1e-12 of the largest force, and the normal forces have no moment about the axle:
+    with the creep forces all but off (mu = 1e-6: they are at most ``mu N``) the axle moment is below 1e-4 of
+    ``r N psi``, the normal forces' moment in the axle plane (the creep forces' share is about 5e-5 of it)."""
+    for mu in (0.3, 1e-6):
+        sc, system, c, q, qd, i0 = _yawed_state(RADIUS_M, {"profile": "s1002", "friction_coefficient": mu})
+        fv, ft = (a.copy() for a in c.evaluate(q, qd, 0.0))
+        N = np.array(c._wr_out.normal_force_n)[:, :2]
+        assert N.sum() > 50e3
+        fv_ref, ft_ref = c.evaluate_reference(q, qd, 0.0)
+        np.testing.assert_allclose(fv, fv_ref, rtol=0, atol=1e-12 * np.abs(fv_ref).max())
+        np.testing.assert_allclose(ft, ft_ref, rtol=0, atol=1e-12 * np.abs(ft_ref).max())
+        if mu < 1e-3:
+            axle_moment = fv.reshape(-1, 6)[VehicleModel.WS1, 4]
+            assert abs(axle_moment) < 1e-4 * 0.39 * N.sum() * abs(YAW_RAD), axle_moment
 
 
 def test_power_balance_in_the_tightest_steady_curve(monkeypatch):
