@@ -194,6 +194,7 @@ class TrainTrackCoupling:
         self.rail_lat = lay.rail_crown_lateral_m * np.where(self.wheel_beam == 0, 1.0, -1.0)  # rail head centrelines under the wheels
         self.wheel_side = np.ascontiguousarray(np.where(self.wheel_beam == 0, 1.0, -1.0))  # +1 left, -1 right
         self._no_curvature = np.zeros(nw)                    # the track's yaw rate per unit speed off a curve
+        self._curve_yaw_per_m = None                         # its constant on a steady curve and gradient (False: varies)
         self.n_vehicle = 6 * len(vehicle.nodes)
         self.r0 = lay.wheel_radius_m
         self.state = CouplingState.for_topology(topo)
@@ -600,6 +601,11 @@ class TrainTrackCoupling:
         pl = self.profile_loads
         if pl is None or not pl.curved or (not pl.varying and pl.plan_curvature_per_m == 0.0):
             return self._no_curvature
+        if self._curve_yaw_per_m is None:  # a steady curve on a constant gradient: one constant (saves 3 interps a step)
+            constant = not pl.varying and np.ptp(pl._cos) == 0.0
+            self._curve_yaw_per_m = np.full(len(x_m), float(np.ravel(pl.track_yaw_rate_rad_per_s(x_m[:1], 1.0))[0])) if constant else False
+        if self._curve_yaw_per_m is not False:
+            return self._curve_yaw_per_m
         return np.ascontiguousarray(np.broadcast_to(pl.track_yaw_rate_rad_per_s(x_m, 1.0), x_m.shape), dtype=float)
 
     def _depth(self, depth: np.ndarray) -> np.ndarray:
