@@ -20,22 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import HERE, moving_mean, parse
+from _common import HERE, moving_mean, parse, run_validation_speed
 from rackfem.analysis.rack_safety import dq_over_q, nadal_limit, y_over_q_en14363
-from rackfem.scenario import load_scenario
 from rackfem.simulation.alignment_loads import profile_loads_for
-from rackfem.simulation.run import run_two_stage
 from rackfem.track.alignment import alignment_from_scenario
 from rackfem.vehicle.builder import GRAVITY_M_PER_S2 as G
 from rackfem.vehicle.topology import VehicleTopology
 
 
 def run(toml: Path, out_dir: Path, duration_s: float | None) -> dict:
-    scenario = load_scenario(toml)
-    speed = scenario.study.validation_speeds_kmh[0]
-    result = run_two_stage(scenario, speed / 3.6, duration_s)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    result.save(out_dir / f"run_{speed:g}kmh.h5")
+    scenario, speed, result = run_validation_speed(toml, out_dir, duration_s)
     numbers, series = analyse(scenario, result, speed)
     (out_dir / "numbers.json").write_text(json.dumps(numbers, indent=2))
     plot(out_dir / "report.png", scenario, numbers, series)

@@ -20,12 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import HERE, moving_mean, parse
+from _common import HERE, moving_mean, parse, run_validation_speed
 from rackfem.analysis.rack_safety import dq_over_q, nadal_limit, y_over_q_en14363
 from rackfem.gear.strub import StrubGeometry
-from rackfem.scenario import load_scenario
 from rackfem.simulation.alignment_loads import quasi_static_train_forces
-from rackfem.simulation.run import run_two_stage
 from rackfem.track.alignment import cant_deficiency_m, uncompensated_lateral_acceleration_m_per_s2
 from rackfem.vehicle.builder import GRAVITY_M_PER_S2 as G
 
@@ -41,12 +39,7 @@ def curve_row(scenario) -> dict:
 
 
 def run(toml: Path, out_dir: Path, duration_s: float | None) -> dict:
-    scenario = load_scenario(toml)
-    speed = scenario.study.validation_speeds_kmh[0]
-    v = speed / 3.6
-    result = run_two_stage(scenario, v, duration_s)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    result.save(out_dir / f"run_{speed:g}kmh.h5")
+    scenario, speed, result = run_validation_speed(toml, out_dir, duration_s)
     numbers, series = analyse(scenario, result, speed)
     (out_dir / "numbers.json").write_text(json.dumps(numbers, indent=2))
     plot(out_dir / "report.png", scenario, numbers, series)
