@@ -90,6 +90,7 @@ class ProfileLoads:
         self._sin = np.sin(theta)
         self._cos = np.cos(theta)
         self._kappa = alignment.vertical_curvature_per_m(s) / (1.0 + zp * zp) ** 1.5
+        self.constant_gradient = bool(np.ptp(self._cos) == 0.0)  # one gradient under the whole run
         self.last_chainage_m = np.zeros(len(self.masses_kg))
         # the plan (docs/model.md, "Curves"): one steady curve under the run (checked by profile_loads_for)
         self.plan_curvature_per_m = float(alignment.curvature_per_m(s0))

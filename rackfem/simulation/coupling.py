@@ -602,7 +602,7 @@ class TrainTrackCoupling:
         if pl is None or not pl.curved or (not pl.varying and pl.plan_curvature_per_m == 0.0):
             return self._no_curvature
         if self._curve_yaw_per_m is None:  # a steady curve on a constant gradient: one constant (saves 3 interps a step)
-            constant = not pl.varying and np.ptp(pl._cos) == 0.0
+            constant = not pl.varying and pl.constant_gradient
             self._curve_yaw_per_m = np.full(len(x_m), float(np.ravel(pl.track_yaw_rate_rad_per_s(x_m[:1], 1.0))[0])) if constant else False
         if self._curve_yaw_per_m is not False:
             return self._curve_yaw_per_m
