@@ -531,8 +531,8 @@ class TrainTrackCoupling:
         f_v[self.wheelset_rows, 0:3] = F4
         # in a curve the creepages hold the track's yaw rate kappa' v (add_curving_kinematics): the contact yaw
         # moment works on it, so the wheelset's x force gains kappa' T_z (the curve resistance of the creep forces)
-        kappa_w = self._track_yaw_per_m(centre[:, 0])
-        f_v[self.wheelset_rows, 0] += (kappa_w * Tw[:, 2])[0::2] + (kappa_w * Tw[:, 2])[1::2]
+        yaw_work = self._track_yaw_per_m(centre[:, 0]) * Tw[:, 2]
+        f_v[self.wheelset_rows, 0] += yaw_work[0::2] + yaw_work[1::2]
         f_v[self.wheelset_rows, 3:6] = np.einsum("nji,nj->ni", R_ws, T4)      # body-frame torques (Lie-group nodes)
         st.wheel_normal_n = Fw[:, 2]
         st.wheel_lateral_n = Fw[:, 1]
