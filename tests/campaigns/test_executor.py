@@ -344,8 +344,14 @@ def test_meshing_keeps_python_signal_dispositions():
         text = Path("/proc/self/status").read_text()
         return int(text.split(key + ":")[1].split()[0], 16)
 
-    gmsh_start("signal-check", 0.01, 8)
-    gmsh.finalize()
-    assert mask("SigIgn") & (1 << (signal.SIGPIPE - 1)), "SIGPIPE no longer ignored"
-    assert mask("SigCgt") & (1 << (signal.SIGINT - 1)), "SIGINT no longer caught by Python"
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # Python's own SIGINT handler, also when this process started with SIGINT ignored (a background
+    # job of a non-interactive shell, where Python leaves it ignored)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        gmsh_start("signal-check", 0.01, 8)
+        gmsh.finalize()
+        assert mask("SigIgn") & (1 << (signal.SIGPIPE - 1)), "SIGPIPE no longer ignored"
+        assert mask("SigCgt") & (1 << (signal.SIGINT - 1)), "SIGINT no longer caught by Python"
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
