@@ -5,7 +5,7 @@ of ``scenarios/``, with overrides. A ``steady`` case stores its key scalars
 (:func:`rackfem.campaigns.sweep.key_scalars`) and the car-body bounce and pitch eigenfrequencies of
 the vehicle (:func:`vehicle_eigenfrequencies`); a ``braking`` case the quantities of
 :func:`braking_quantities`, a ``gradient`` case those of :func:`gradient_quantities`, a ``curve`` case those of
-:func:`curve_quantities`. They are
+:func:`curve_quantities`, a ``curve_entry`` case those of :func:`curve_entry_quantities`. They are
 stored in ``tests/regression/<case>.json`` with a tolerance per quantity and the reason for it.
 :func:`run_regression` computes the cases afresh and compares (``rackfem regress``), or rewrites
 the references (``rackfem regress --update --reason "..."``).
@@ -27,7 +27,8 @@ the response to a 1 % mass change. Cross-machine differences were not measured (
 widen a tolerance only with the measured difference in the commit that does it. The braking and
 gradient cases (:data:`BRAKING_TOLERANCES`, :data:`GRADIENT_TOLERANCES`) were set the same way, from
 the same two perturbations of their own runs (the measured responses are in each reason), as were the
-rack-entry case's (:data:`RACK_ENTRY_TOLERANCES`).
+rack-entry, curve and curve-entry cases' (:data:`RACK_ENTRY_TOLERANCES`, :data:`CURVE_TOLERANCES`,
+:data:`CURVE_ENTRY_TOLERANCES`).
 """
 
 from __future__ import annotations
@@ -77,7 +78,8 @@ class RegressionCase:
     kind
         Which quantities are stored: ``steady`` (key scalars and eigenfrequencies), ``braking``
         (:func:`braking_quantities`), ``gradient`` (:func:`gradient_quantities`), ``rack_entry``
-        (:func:`rack_entry_quantities`) or ``curve`` (:func:`curve_quantities`).
+        (:func:`rack_entry_quantities`), ``curve`` (:func:`curve_quantities`) or ``curve_entry``
+        (:func:`curve_entry_quantities`).
     """
 
     name: str
@@ -119,11 +121,12 @@ class RegressionCase:
     def tolerances(self) -> dict[str, tuple[float, float, str]]:
         """Quantity -> (rtol, atol, why) of the case's kind."""
         return {"steady": TOLERANCES, "braking": BRAKING_TOLERANCES, "gradient": GRADIENT_TOLERANCES,
-                "rack_entry": RACK_ENTRY_TOLERANCES, "curve": CURVE_TOLERANCES}[self.kind]
+                "rack_entry": RACK_ENTRY_TOLERANCES, "curve": CURVE_TOLERANCES,
+                "curve_entry": CURVE_ENTRY_TOLERANCES}[self.kind]
 
 
 #: the reference runs (the steady ones about 0.7 s simulated, 10-15 s wall each; the scenario ones 2.4, 3.1, 1.9 and 2.5 s
-#: simulated, 20-40 s wall each on a loaded 2-core machine)
+#: simulated, 20-40 s wall each on a loaded 2-core machine; curve_entry 6.0 s simulated, 32 s wall alone at load 3.6)
 CASES: tuple[RegressionCase, ...] = (
     RegressionCase("rigid_20kmh", 20.0, 0.3, SHORT, "rigid car on the 120 per mille FE track at the rated speed 20 km/h"),
     RegressionCase("rigid_30kmh", 30.0, 0.3, SHORT, "rigid car on the 120 per mille FE track at the limit speed 30 km/h"),
@@ -145,6 +148,11 @@ CASES: tuple[RegressionCase, ...] = (
                    "the line's tightest curve at the limit speed (scenarios/tightest_curve.toml, smooth track): steady "
                    "curving with flange contact on the 120 per mille climb",
                    scenario_file="scenarios/tightest_curve.toml", kind="curve"),
+    RegressionCase("curve_entry", 30.0, 5.6, SHORT_FIXED,
+                   "the line's tightest curve, R = 60 m with 55 mm cant, entered from the straight through the 35 m transition "
+                   "at the limit speed (scenarios/curve_entry.toml, smooth track): the front bogie through the transition "
+                   "(twist, flange contact) and 4.5 m into the curve",
+                   scenario_file="scenarios/curve_entry.toml", kind="curve_entry"),
 )
 
 #: quantity -> (rtol, atol, why); a value passes if |value - reference| <= atol + rtol |reference|
@@ -224,12 +232,34 @@ CURVE_TOLERANCES: dict[str, tuple[float, float, str]] = {
                                         "+1 % car-body mass -> 1.3e-3"),
 }
 
+#: the curve-entry case's quantities (:func:`curve_entry_quantities`), with the responses measured as for the braking case
+CURVE_ENTRY_TOLERANCES: dict[str, tuple[float, float, str]] = {
+    "mesh_force_mean_n": (1e-4, 0.0, "M g sin(theta) / cos(alpha) plus running and curve resistance; 1e-10 perturbation "
+                                     "-> 7.1e-11, +1 % car-body mass -> 7.1e-3"),
+    "y_over_q_2m_max": (1e-4, 0.0, "the largest EN 14363 2 m mean: wheel 3 (the pinion's wheelset), still rising in the "
+                                   "last window, 3.3 m into the curve; 1e-10 perturbation -> 3.4e-10, "
+                                   "+1 % car-body mass -> 2.3e-3"),
+    "dq_over_q_max": (1e-4, 0.0, "wheel 1 (leading, inner) unloaded by the twist and the curving, 20 Hz, against "
+                                 "M g cos(theta) / 8, the filter's end periods left out; 1e-10 perturbation -> 5.4e-11, "
+                                 "+1 % car-body mass -> 2.0e-3"),
+    "wheelset_1_lateral_m": (1e-5, 0.0, "the leading wheelset against the outer flange, mean of the last 0.5 s; 1e-10 "
+                                        "perturbation -> 5.4e-12, +1 % car-body mass -> 5.5e-4"),
+    "wheelset_1_yaw_rad": (1e-5, 0.0, "the leading wheelset's angle of attack, mean of the last 0.5 s; 1e-10 perturbation "
+                                      "-> 1.8e-12, +1 % car-body mass -> 1.9e-4"),
+    "carbody_acc_y_mean_m_per_s2": (1e-6, 0.0, "a_q at the car body's chainage near the transition's end plus its lateral "
+                                                "swing, mean of the last 0.5 s (the mass barely moves it); 1e-10 perturbation "
+                                                "-> 1.1e-13, +1 % car-body mass -> 1.8e-5"),
+    "climb_out_safety_min": (1e-4, 0.0, "hold-down over lifting force of the pinion, the smallest over the mesh cycle (the "
+                                        "record ends 2 m before the dips of wheel 3's load that set it further into the "
+                                        "curve); 1e-10 perturbation -> 3.0e-10, +1 % car-body mass -> 1.5e-2"),
+}
+
 UNITS: dict[str, str] = {"carbody_bounce_hz": "Hz", "carbody_pitch_hz": "Hz", "deceleration_m_per_s2": "m/s^2",
                          "distance_at_end_m": "m", "speed_at_end_m_per_s": "m/s", "mesh_force_mean_constant_phase_n": "N",
                          "mesh_force_peak_n": "N", "tooth_force_utilisation": "1", "climb_out_safety_min": "1",
                          "engagement_depth_min_m": "m", "peak_tooth_force_n": "N", "max_top_force_n": "N",
                          "max_piece_deflection_m": "m", "engagement_time_s": "s", "adhesion_traction_n": "N", "y_over_q_2m_max": "1", "wheelset_1_lateral_m": "m",
-                         "wheelset_1_yaw_rad": "rad", "carbody_acc_y_mean_m_per_s2": "m/s^2"}
+                         "wheelset_1_yaw_rad": "rad", "carbody_acc_y_mean_m_per_s2": "m/s^2", "dq_over_q_max": "1"}
 
 
 def reference_dir() -> Path:
@@ -387,6 +417,37 @@ def curve_quantities(result) -> dict[str, float]:
     }
 
 
+def curve_entry_quantities(result, scenario: Scenario) -> dict[str, float]:
+    """The quantities of a curve-entry case: those of :func:`curve_quantities` and ``dq_over_q_max``.
+
+    ``dq_over_q_max`` is the largest wheel unloading ``(Q_0 - Q) / Q_0`` over the eight wheels
+    (:func:`rackfem.analysis.rack_safety.dq_over_q`, Q low-passed at
+    :data:`~rackfem.analysis.rack_safety.EN14363_LOWPASS_HZ`) against the static wheel load
+    ``Q_0 = M g cos(theta) / 8`` of the whole vehicle (as ``scenarios/curve_entry.py``), over the record
+    after the run-in less one period of the low-pass at either end: at the record's ends the
+    zero-phase filter's odd extension pins the filtered value to the raw sample, which carries the
+    wheel's unfiltered high-frequency load.
+
+    Raises
+    ------
+    RuntimeError
+        The record after the run-in is too short for the interior of the low-pass.
+    """
+    from rackfem.analysis.rack_safety import EN14363_LOWPASS_HZ, dq_over_q
+    from rackfem.vehicle.builder import GRAVITY_M_PER_S2
+
+    t = np.asarray(result.time, dtype=float)
+    keep = t >= float(result.attrs["run_in_s"]) - 1e-12
+    fs = float(result.sample_rate_hz)
+    q = np.column_stack([np.asarray(result[f"wheel_{k}_normal_force"], dtype=float)[keep] for k in range(1, 9)])
+    edge = int(math.ceil(fs / EN14363_LOWPASS_HZ))
+    if q.shape[0] <= 2 * edge:
+        raise RuntimeError("curve-entry regression case: the record is shorter than two periods of the dQ/Q low-pass")
+    q0 = scenario.vehicle.total_mass_kg * GRAVITY_M_PER_S2 * math.cos(scenario.track.gradient_rad) / 8.0
+    dq = dq_over_q(q, fs, static_load_n=np.full(8, q0))["dq_over_q"]
+    return {**curve_quantities(result), "dq_over_q_max": float(np.max(dq[edge:-edge]))}
+
+
 def case_quantities(case: RegressionCase, result) -> dict[str, float]:
     """The stored quantities of ``case`` from its result (without the eigenfrequencies of a steady case)."""
     from rackfem.campaigns.sweep import key_scalars
@@ -399,6 +460,8 @@ def case_quantities(case: RegressionCase, result) -> dict[str, float]:
         return rack_entry_quantities(result, case.scenario())
     if case.kind == "curve":
         return curve_quantities(result)
+    if case.kind == "curve_entry":
+        return curve_entry_quantities(result, case.scenario())
     return key_scalars(result)
 
 

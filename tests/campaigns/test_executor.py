@@ -2,8 +2,8 @@
 
 The simulation tests use tiny runs (0.3 s equilibrium, 0.05 s run-in, 0.1 s recorded: about 5 s
 of wall each); the kill-and-resume test and the Dask test run the CLI. Nothing here is slow (about 90 s in all)
-but the regression cases of the two scenario files (brake_downhill, gradient_transition), which add
-40 s of wall to the regression test at load 3.5 on 2 cores: they run in the slow tier.
+but the regression cases of the scenario files (SCENARIO_CASES, 20-40 s of wall each on the loaded 2-core
+machine): they run in the slow tier, one test each.
 """
 
 from __future__ import annotations
@@ -274,16 +274,28 @@ def test_regression_simulations_match_the_references():
     assert all(c.ok for c in checks), format_checks(checks)
 
 
-@pytest.mark.slow
-def test_scenario_regression_simulations_match_the_references():
-    """The cases of the scenario files (brake_downhill: 3.1 s simulated; gradient_transition: 2.4 s; rack_entry: 1.9 s;
-    the first two together 75 s of wall in parallel at load 4 on 2 cores; tightest_curve: 2.5 s, 25 s of wall alone at
-    load 1.7) within the tolerances stored in tests/regression/*.json."""
-    from rackfem.campaigns.regress import CASES, format_checks, run_regression
+#: the cases of the scenario files, one slow test each (`-k curve_entry -m slow` runs one): brake_downhill 3.1 s simulated,
+#: gradient_transition 2.4 s (the two together 75 s of wall in parallel at load 4 on 2 cores), rack_entry 1.9 s,
+#: tightest_curve 2.5 s (25 s of wall alone at load 1.7), curve_entry 6.0 s (32 s of wall alone at load 3.6)
+SCENARIO_CASES = ("brake_downhill", "gradient_transition", "rack_entry", "tightest_curve", "curve_entry")
 
-    checks = run_regression([c.name for c in CASES if c.kind != "steady"])
+
+def test_scenario_regression_cases_are_listed():
+    """The slow tier below runs every scenario case of rackfem.campaigns.regress.CASES."""
+    from rackfem.campaigns.regress import CASES
+
+    assert sorted(c.name for c in CASES if c.kind != "steady") == sorted(SCENARIO_CASES)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCENARIO_CASES)
+def test_scenario_regression_simulation_matches_its_reference(name):
+    """A case of a scenario file within the tolerances stored in tests/regression/<name>.json (one worker)."""
+    from rackfem.campaigns.regress import format_checks, run_regression
+
+    checks = run_regression([name], workers=1)
     print(format_checks(checks))
-    assert {c.case for c in checks} == {"brake_downhill", "gradient_transition", "rack_entry", "tightest_curve"}
+    assert {c.case for c in checks} == {name}
     assert all(c.ok for c in checks), format_checks(checks)
 
 
