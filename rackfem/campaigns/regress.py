@@ -251,7 +251,8 @@ CURVE_ENTRY_TOLERANCES: dict[str, tuple[float, float, str]] = {
                                                 "-> 1.1e-13, +1 % car-body mass -> 1.8e-5"),
     "climb_out_safety_min": (1e-4, 0.0, "hold-down over lifting force of the pinion, the smallest over the mesh cycle (the "
                                         "record ends 2 m before the dips of wheel 3's load that set it further into the "
-                                        "curve); 1e-10 perturbation -> 3.0e-10, +1 % car-body mass -> 1.5e-2"),
+                                        "curve, where a 1e-10 perturbation moves it by 0.21); 1e-10 perturbation -> "
+                                        "3.0e-10, +1 % car-body mass -> 1.5e-2"),
 }
 
 UNITS: dict[str, str] = {"carbody_bounce_hz": "Hz", "carbody_pitch_hz": "Hz", "deceleration_m_per_s2": "m/s^2",
