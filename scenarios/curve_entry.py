@@ -21,10 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from _common import HERE, moving_mean, parse, run_validation_speed
-from rackfem.analysis.rack_safety import dq_over_q, nadal_limit, y_over_q_en14363
+from rackfem.analysis.rack_safety import dq_over_q, nadal_limit, nominal_static_wheel_load_n, y_over_q_en14363
 from rackfem.simulation.alignment_loads import profile_loads_for
 from rackfem.track.alignment import alignment_from_scenario
-from rackfem.vehicle.builder import GRAVITY_M_PER_S2 as G
 from rackfem.vehicle.topology import VehicleTopology
 
 
@@ -53,9 +52,8 @@ def analyse(scenario, result, speed_kmh: float) -> tuple[dict, dict]:
     y = np.column_stack([result[f"wheel_{k}_lateral_force"] for k in range(1, 9)])
     q = np.column_stack([result[f"wheel_{k}_normal_force"] for k in range(1, 9)])
     yq = y_over_q_en14363(y[keep], q[keep], travel[keep], fs)
-    veh, con, sp = scenario.vehicle, scenario.contact, scenario.safety
-    theta = scenario.track.gradient_rad
-    q0 = veh.total_mass_kg * G * math.cos(theta) / 8.0
+    con, sp = scenario.contact, scenario.safety
+    q0 = nominal_static_wheel_load_n(scenario)
     dq = dq_over_q(q[keep], fs, static_load_n=np.full(8, q0))
     nadal = nadal_limit(math.radians(con.flange_angle_deg), sp.nadal_friction_coefficient)
     lat = np.column_stack([result[f"wheelset_{n}_lateral_displacement"] for n in range(1, 5)])

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from _common import HERE, moving_mean, parse, run_validation_speed
-from rackfem.analysis.rack_safety import dq_over_q, nadal_limit, y_over_q_en14363
+from rackfem.analysis.rack_safety import dq_over_q, nadal_limit, nominal_static_wheel_load_n, y_over_q_en14363
 from rackfem.gear.strub import StrubGeometry
 from rackfem.simulation.alignment_loads import quasi_static_train_forces
 from rackfem.track.alignment import cant_deficiency_m, uncompensated_lateral_acceleration_m_per_s2
@@ -66,7 +66,7 @@ def analyse(scenario, result, speed_kmh: float) -> tuple[dict, dict]:
     nadal = nadal_limit(math.radians(con.flange_angle_deg), sp.nadal_friction_coefficient)
     # dQ/Q against the wheel's static load on straight track, M g cos(theta) / 8: the curve's own load transfer
     # (cant excess or deficiency, the flange forces' moment) counts, as in the twist and curve checks
-    q0 = veh.total_mass_kg * G * math.cos(theta) / 8.0
+    q0 = nominal_static_wheel_load_n(scenario)
     dq = dq_over_q(q[keep], fs, static_load_n=np.full(8, q0))
     lat = np.array([np.mean(result[f"wheelset_{n}_lateral_displacement"][late]) for n in range(1, 5)])
     yaw = np.array([np.mean(result[f"wheelset_{n}_yaw"][late]) for n in range(1, 5)])

@@ -387,11 +387,11 @@ def derailment_quotient(
     ratio = y / np.maximum(q, min_vertical_force_n)
     if speed_m_s is not None and speed_m_s > 0.0:
         ratio = _sliding_mean(ratio, int(round(window_m / speed_m_s * fs_hz)))
-    mx = np.max(np.abs(_interior(ratio, fs_hz, lowpass_hz)), axis=0)
+    mx = np.max(np.abs(filter_interior(ratio, fs_hz, lowpass_hz)), axis=0)
     return {"y_over_q": ratio, "max_abs": mx, "max_abs_all": float(np.max(mx))}
 
 
-def _interior(x: NDArray, fs_hz: float, lowpass_hz: float | None) -> NDArray:
+def filter_interior(x: NDArray, fs_hz: float, lowpass_hz: float | None) -> NDArray:
     """``x`` without two periods of the low-pass cut-off at each end, where the zero-phase filter's
     output depends on how the record is padded rather than on the data (the maxima are taken
     here; the histories keep every sample). The slowest pole pair of the 4th-order Butterworth
@@ -420,7 +420,7 @@ def wheel_unloading(
     q = np.asarray(vertical_force_n, dtype=float)
     q0 = np.mean(q, axis=0) if static_load_n is None else np.asarray(static_load_n, dtype=float)
     dq = (q0 - _lowpass(q, fs_hz, lowpass_hz)) / q0
-    mx = np.max(_interior(dq, fs_hz, lowpass_hz), axis=0)
+    mx = np.max(filter_interior(dq, fs_hz, lowpass_hz), axis=0)
     return {"dq_over_q": dq, "max": mx, "max_all": float(np.max(mx))}
 
 
@@ -720,7 +720,7 @@ def plot_comfort(signals: dict[str, Any], fs: float, path: str | Path,
         hist = np.asarray(hist).reshape(len(hist), -1)
         t = t0_s + np.arange(hist.shape[0]) / fs
         # the filter edges (two low-pass periods at each end) are not evaluated: not drawn either
-        edge = (hist.shape[0] - _interior(hist, fs, 20.0).shape[0]) // 2
+        edge = (hist.shape[0] - filter_interior(hist, fs, 20.0).shape[0]) // 2
         if edge:
             hist, t = hist[edge:-edge], t[edge:-edge]
         for group in _identical_columns(hist):

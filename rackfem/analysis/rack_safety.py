@@ -398,6 +398,11 @@ def dq_over_q(vertical_force_n: ArrayLike, fs_hz: float, static_load_n: ArrayLik
               lowpass_hz: float | None = EN14363_LOWPASS_HZ) -> dict[str, Any]:
     """Wheel unloading ``(Q_0 - Q) / Q_0`` per wheel (positive: unloaded).
 
+    The maxima leave out two periods of the low-pass at each end of the record
+    (:func:`rackfem.analysis.comfort.filter_interior`): there the zero-phase filter's odd
+    extension pins the filtered force to the raw sample, so a maximum at a record's end would be
+    the unfiltered force.
+
     Parameters
     ----------
     vertical_force_n
@@ -412,13 +417,23 @@ def dq_over_q(vertical_force_n: ArrayLike, fs_hz: float, static_load_n: ArrayLik
     Returns
     -------
     dict
-        ``dq_over_q`` history, ``max`` per wheel, ``max_all``.
+        ``dq_over_q`` history (every sample), ``max`` per wheel and ``max_all`` (the interior).
     """
+    from rackfem.analysis.comfort import filter_interior
+
     q = np.asarray(vertical_force_n, dtype=float)
     q0 = np.mean(q, axis=0) if static_load_n is None else np.asarray(static_load_n, dtype=float)
     dq = (q0 - _lowpass(q, fs_hz, lowpass_hz)) / q0
-    mx = np.max(dq, axis=0)
+    mx = np.max(filter_interior(dq, fs_hz, lowpass_hz), axis=0)
     return {"dq_over_q": dq, "max": mx, "max_all": float(np.max(mx))}
+
+
+def nominal_static_wheel_load_n(scenario: Any, n_wheels: int = 8) -> float:
+    """The static wheel load ``Q_0 = M g cos(theta) / n_wheels`` of the whole vehicle on the
+    scenario's gradient (``track.gradient_permille``), shared equally by its wheels."""
+    from rackfem.vehicle.builder import GRAVITY_M_PER_S2
+
+    return scenario.vehicle.total_mass_kg * GRAVITY_M_PER_S2 * math.cos(scenario.track.gradient_rad) / n_wheels
 
 
 # ================================================================================ result
@@ -557,9 +572,16 @@ def rack_safety_indices(result: Any, scenario: Any = None) -> dict[str, Any]:
     else:
         out["y_over_q"] = {"max_abs": None, "limit": sp.y_over_q_limit, "nadal_limit": nadal, "passed": None}
         notes.append(f"Y/Q needs the wheel lateral forces and a moving train (|train_speed| > {MOVING_SPEED_M_PER_S:g} m/s)")
+    # dQ/Q about the record mean (the dynamic unloading) and against the static wheel load (with the quasi-static
+    # unloading of curves, cant, twist and the gradient's load transfer: what the limit is for)
     dq = dq_over_q(q_all, fs)
+    q_static = nominal_static_wheel_load_n(scenario, q_all.shape[1])
+    dq_s = dq_over_q(q_all, fs, static_load_n=np.full(q_all.shape[1], q_static))
     out["dq_over_q"] = {"max": dq["max_all"], "max_per_wheel": np.atleast_1d(dq["max"]).tolist(),
-                        "limit": sp.dq_over_q_limit, "passed": bool(dq["max_all"] <= sp.dq_over_q_limit)}
+                        "max_against_static": dq_s["max_all"],
+                        "max_against_static_per_wheel": np.atleast_1d(dq_s["max"]).tolist(),
+                        "static_wheel_load_n": q_static, "limit": sp.dq_over_q_limit,
+                        "passed": bool(max(dq["max_all"], dq_s["max_all"]) <= sp.dq_over_q_limit)}
     out["record_length_s"] = float(np.count_nonzero(keep)) / fs
     out["notes"] = notes
     return out

@@ -422,31 +422,18 @@ def curve_entry_quantities(result, scenario: Scenario) -> dict[str, float]:
     """The quantities of a curve-entry case: those of :func:`curve_quantities` and ``dq_over_q_max``.
 
     ``dq_over_q_max`` is the largest wheel unloading ``(Q_0 - Q) / Q_0`` over the eight wheels
-    (:func:`rackfem.analysis.rack_safety.dq_over_q`, Q low-passed at
-    :data:`~rackfem.analysis.rack_safety.EN14363_LOWPASS_HZ`) against the static wheel load
-    ``Q_0 = M g cos(theta) / 8`` of the whole vehicle (as ``scenarios/curve_entry.py``), over the record
-    after the run-in less one period of the low-pass at either end: at the record's ends the
-    zero-phase filter's odd extension pins the filtered value to the raw sample, which carries the
-    wheel's unfiltered high-frequency load.
-
-    Raises
-    ------
-    RuntimeError
-        The record after the run-in is too short for the interior of the low-pass.
+    against the static wheel load ``Q_0 = M g cos(theta) / 8`` of the whole vehicle
+    (:func:`rackfem.analysis.rack_safety.dq_over_q`, Q low-passed at 20 Hz, the maxima without the
+    filter's end periods; as ``scenarios/curve_entry.py``), over the record after the run-in.
     """
-    from rackfem.analysis.rack_safety import EN14363_LOWPASS_HZ, dq_over_q
-    from rackfem.vehicle.builder import GRAVITY_M_PER_S2
+    from rackfem.analysis.rack_safety import dq_over_q, nominal_static_wheel_load_n
 
     t = np.asarray(result.time, dtype=float)
     keep = t >= float(result.attrs["run_in_s"]) - 1e-12
     fs = float(result.sample_rate_hz)
     q = np.column_stack([np.asarray(result[f"wheel_{k}_normal_force"], dtype=float)[keep] for k in range(1, 9)])
-    edge = int(math.ceil(fs / EN14363_LOWPASS_HZ))
-    if q.shape[0] <= 2 * edge:
-        raise RuntimeError("curve-entry regression case: the record is shorter than two periods of the dQ/Q low-pass")
-    q0 = scenario.vehicle.total_mass_kg * GRAVITY_M_PER_S2 * math.cos(scenario.track.gradient_rad) / 8.0
-    dq = dq_over_q(q, fs, static_load_n=np.full(8, q0))["dq_over_q"]
-    return {**curve_quantities(result), "dq_over_q_max": float(np.max(dq[edge:-edge]))}
+    q0 = nominal_static_wheel_load_n(scenario, 8)
+    return {**curve_quantities(result), "dq_over_q_max": dq_over_q(q, fs, static_load_n=np.full(8, q0))["max_all"]}
 
 
 def case_quantities(case: RegressionCase, result) -> dict[str, float]:

@@ -48,7 +48,8 @@ def rack_safety_line(indices_json: str | None) -> str:
              if e.get("available") else "engagement depth n/a")
     return (f"rack safety: climb-out S_min {num(c['safety_min'], '.2f')} (limit {c['limit']:g}), {depth}, "
             f"tooth force max {tf['max_n'] / 1e3:.1f} kN = {tf['utilisation']:.2f} of rated, "
-            f"Y/Q max {num(yq['max_abs'], '.2f')}, dQ/Q max {dq['max']:.2f}")
+            f"Y/Q max {num(yq['max_abs'], '.2f')}, dQ/Q max {dq['max']:.2f} about the mean, "
+            f"{num(dq.get('max_against_static'), '.2f')} against the static load")
 
 
 def plot_dir(result_file: Path, out: str | None) -> Path:

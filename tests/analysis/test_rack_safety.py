@@ -18,6 +18,7 @@ from rackfem.analysis import rack_safety as rs
 from rackfem.gear.strub import StrubGeometry
 from rackfem.results.file import Result
 from rackfem.scenario import default_scenario
+from rackfem.vehicle.builder import GRAVITY_M_PER_S2
 
 SQ17 = math.sqrt(17.0)  # Strub: tan(alpha) = 1/4, so sin = 1/sqrt(17), cos = 4/sqrt(17)
 ALPHA = math.atan(0.25)
@@ -117,6 +118,37 @@ def test_dq_over_q_of_a_sine():
     assert out["max_all"] == pytest.approx(0.3, abs=1e-6)
 
 
+def test_dq_over_q_maxima_leave_out_the_filter_ends():
+    """At a record's end the zero-phase filter's odd extension pins the filtered force to the raw
+    sample: a 40 % unloading in the last sample would read as dQ/Q = 0.4. The maxima leave out two
+    periods of the 20 Hz low-pass at each end (0.1 s); the same drop inside the record, held for
+    0.2 s (well above the filter's time constant), is kept, within the step overshoot of a 4th-order
+    Butterworth (below 11 %)."""
+    fs, q0 = 5000.0, 50e3
+    q = np.full((10000, 1), q0)
+    q[-1] = 0.6 * q0
+    out = rs.dq_over_q(q, fs, static_load_n=q0)
+    assert out["dq_over_q"][-1, 0] == pytest.approx(0.4, abs=1e-6)  # pinned (to the finite padding's 1e-7)
+    assert out["max_all"] <= 0.008 * 0.4  # an edge transient decays to 0.8 % in two periods (filter_interior)
+    inside = np.full((10000, 1), q0)
+    inside[4000:5000] = 0.6 * q0
+    assert 0.4 <= rs.dq_over_q(inside, fs, static_load_n=q0)["max_all"] <= 0.4 * 1.1
+
+
+def test_dq_over_q_against_the_static_load_sees_a_quasi_static_unloading():
+    """A wheel held at 30 % of the static load (a curve's or a twist's unloading) has no dynamic
+    unloading about its own mean, but dQ/Q = 0.7 against the static load: the index fails."""
+    sc = default_scenario()
+    res = _static_result(False)
+    q_static = rs.nominal_static_wheel_load_n(sc)
+    res.signals["wheel_1_normal_force"] = np.full(res.signals["time"].shape, 0.3 * q_static)
+    dq = rs.rack_safety_indices(res, sc)["dq_over_q"]
+    assert dq["max"] == pytest.approx(0.0, abs=1e-9)
+    assert dq["max_against_static"] == pytest.approx(0.7, abs=1e-9)
+    assert dq["max_against_static_per_wheel"][0] == pytest.approx(0.7, abs=1e-9)
+    assert dq["passed"] is False
+
+
 def test_engagement_depth_and_contact_ratio_limit():
     """Working depth 1.4 m = 44.563 mm; lift 5 mm leaves 39.563 mm. The contact ratio with a lift,
     against a coordinate construction: the line of action through the shifted pitch point, cut
@@ -188,6 +220,10 @@ def test_indices_from_a_result():
     assert out["y_over_q"]["max_abs"] == pytest.approx(0.1, rel=1e-9)
     assert out["y_over_q"]["nadal_limit"] == pytest.approx(1.200285, abs=1e-6)
     assert out["dq_over_q"]["max"] == pytest.approx(0.0, abs=1e-9)
+    q_static = sc.vehicle.total_mass_kg * GRAVITY_M_PER_S2 * math.cos(sc.track.gradient_rad) / 8
+    assert out["dq_over_q"]["static_wheel_load_n"] == pytest.approx(q_static, rel=1e-12)
+    q_min = min(54e3, (110e3 - 60e3 / SQ17) / 2)
+    assert out["dq_over_q"]["max_against_static"] == pytest.approx((q_static - q_min) / q_static, abs=1e-9)
     assert out["record_length_s"] == pytest.approx(2.5, abs=1e-3)
     assert out["tooth_force"]["max_n"] == out["tooth_force"]["p9985_n"] == pytest.approx(60e3)
     # a file without the vertical mesh force: sin(alpha) F_n, the mesh model's own value
