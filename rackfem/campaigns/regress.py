@@ -126,7 +126,7 @@ class RegressionCase:
 
 
 #: the reference runs (the steady ones about 0.7 s simulated, 10-15 s wall each; the scenario ones 2.4, 3.1, 1.9 and 2.5 s
-#: simulated, 20-40 s wall each on a loaded 2-core machine; curve_entry 6.0 s simulated, 32 s wall alone at load 3.6)
+#: simulated, 20-40 s wall each on a loaded 2-core machine; curve_entry 5.7 s simulated at h = 5e-5 s, 51 s wall alone at load 1.3)
 CASES: tuple[RegressionCase, ...] = (
     RegressionCase("rigid_20kmh", 20.0, 0.3, SHORT, "rigid car on the 120 per mille FE track at the rated speed 20 km/h"),
     RegressionCase("rigid_30kmh", 30.0, 0.3, SHORT, "rigid car on the 120 per mille FE track at the limit speed 30 km/h"),
@@ -237,22 +237,20 @@ CURVE_ENTRY_TOLERANCES: dict[str, tuple[float, float, str]] = {
     "mesh_force_mean_n": (1e-4, 0.0, "M g sin(theta) / cos(alpha) plus running and curve resistance; 1e-10 perturbation "
                                      "-> 7.1e-11, +1 % car-body mass -> 7.1e-3"),
     "y_over_q_2m_max": (1e-4, 0.0, "the largest EN 14363 2 m mean: wheel 3 (the pinion's wheelset), still rising in the "
-                                   "last window, 3.3 m into the curve; 1e-10 perturbation -> 3.4e-10, "
-                                   "+1 % car-body mass -> 2.3e-3"),
+                                   "last window, 3.3 m into the curve; 1e-10 perturbation -> 2.6e-11, "
+                                   "+1 % car-body mass -> 2.4e-3"),
     "dq_over_q_max": (1e-4, 0.0, "wheel 1 (leading, inner) unloaded by the twist and the curving, 20 Hz, against "
-                                 "M g cos(theta) / 8, the filter's end periods left out; 1e-10 perturbation -> 5.4e-11, "
+                                 "M g cos(theta) / 8, the filter's end periods left out; 1e-10 perturbation -> 2.8e-12, "
                                  "+1 % car-body mass -> 2.0e-3"),
     "wheelset_1_lateral_m": (1e-5, 0.0, "the leading wheelset against the outer flange, mean of the last 0.5 s; 1e-10 "
-                                        "perturbation -> 5.4e-12, +1 % car-body mass -> 5.5e-4"),
+                                        "perturbation -> 5.1e-12, +1 % car-body mass -> 5.5e-4"),
     "wheelset_1_yaw_rad": (1e-5, 0.0, "the leading wheelset's angle of attack, mean of the last 0.5 s; 1e-10 perturbation "
-                                      "-> 1.8e-12, +1 % car-body mass -> 1.9e-4"),
+                                      "-> 1.7e-12, +1 % car-body mass -> 1.9e-4"),
     "carbody_acc_y_mean_m_per_s2": (1e-6, 0.0, "a_q at the car body's chainage near the transition's end plus its lateral "
                                                 "swing, mean of the last 0.5 s (the mass barely moves it); 1e-10 perturbation "
-                                                "-> 1.1e-13, +1 % car-body mass -> 1.8e-5"),
-    "climb_out_safety_min": (1e-4, 0.0, "hold-down over lifting force of the pinion, the smallest over the mesh cycle (the "
-                                        "record ends 2 m before the dips of wheel 3's load that set it further into the "
-                                        "curve, where a 1e-10 perturbation moves it by 0.21); 1e-10 perturbation -> "
-                                        "3.0e-10, +1 % car-body mass -> 1.5e-2"),
+                                                "-> 5.9e-12, +1 % car-body mass -> 2.1e-5"),
+    "climb_out_safety_min": (1e-5, 0.0, "hold-down over lifting force of the pinion, the smallest over the mesh cycle; "
+                                        "1e-10 perturbation -> 2.1e-11, +1 % car-body mass -> 9.8e-5"),
 }
 
 UNITS: dict[str, str] = {"carbody_bounce_hz": "Hz", "carbody_pitch_hz": "Hz", "deceleration_m_per_s2": "m/s^2",
