@@ -18,6 +18,7 @@ the run-in actually used (result attribute ``run_in_s``).
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import time as _time
@@ -291,6 +292,7 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
     t_end = t1 + run_in + duration
     t_total[0] = t_end
     _solve(system, scenario, t1 + run_in, t_end)
+    chatter = numerical_chatter(rec, scenario)
     wall = _time.perf_counter() - t_wall
     sig = rec.signals()
     units = rec.units
@@ -324,6 +326,8 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
         "newton_iterations": system.newton_iterations,
         "jacobian_updates": system.jacobian_updates,
         "simulated_time_s": t_end,
+        "numerical_chatter_json": json.dumps(chatter.as_dict()),
+        "numerical_chatter_passed": bool(chatter.passed),
         **drive_attributes(system.coupling.drive),
     }
     if entry is not None:
@@ -333,6 +337,30 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
     result = Result(signals=sig, units=units, attrs=attrs)
     result.attrs["rack_safety_json"] = rack_safety_json(result, scenario)
     return result
+
+
+def numerical_chatter(rec: Recorder, scenario: Scenario):
+    """The numerical chatter check (:func:`rackfem.simulation.stability.chatter_check`) of the running stage:
+    every wheel normal force at the step rate against the static wheel load M g cos(theta) / n_wheels (the
+    pinion mesh forces reported alongside, not checked); a flagged run is logged as a warning naming the signal, the time and the cause."""
+    from rackfem.simulation import stability
+
+    rows = rec.rows
+
+    def columns(quantity: str) -> dict[str, np.ndarray]:
+        return {s.name: rows[:, rec.names.index(s.name)] for s in rec.registry if s.quantity == quantity}
+
+    q0 = scenario.vehicle.total_mass_kg * GRAVITY_M_PER_S2 * math.cos(scenario.track.gradient_rad) / rec.topology.n_wheels
+    t0 = float(rows[0, 0]) if len(rows) else 0.0
+    check = stability.chatter_check(columns("wheel_normal_force"), scenario.solver.time_step_s, q0, t0_s=t0,
+                                    monitored=columns("pinion_mesh_force"))
+    if not check.available:
+        log.info("numerical chatter check not done: %s", check.reason)
+    elif not check.passed:
+        log.warning("%s", stability.chatter_summary(check.as_dict()))
+    else:
+        log.info("%s", stability.chatter_summary(check.as_dict()))
+    return check
 
 
 def rack_safety_json(result: Result, scenario: Scenario) -> str:
