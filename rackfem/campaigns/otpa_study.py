@@ -528,6 +528,27 @@ def _plot_pinion(r: Result, path: Path, speed: float) -> None:
     fig.savefig(path, dpi=120)
 
 
+def chatter_block(outcomes, results: list[Result]) -> dict:
+    """The ``numerical_chatter`` block of summary.json: how many runs the check passed, and each flagged run
+    (speed, role, signal and time of the first window above the limit, the largest ratio); a flagged run
+    is logged as a warning (docs/model.md, "Numerical chatter check")."""
+    from rackfem.simulation.stability import CHATTER_THRESHOLD, chatter_summary, result_chatter
+
+    flagged, passed, unchecked = [], 0, 0
+    for o, r in zip(outcomes, results):
+        check = result_chatter(r.attrs)
+        if check is None or not check.get("available", False):
+            unchecked += 1
+        elif check["passed"]:
+            passed += 1
+        else:
+            flagged.append({"speed_kmh": o.spec.speed_kmh, "role": o.spec.label, "file": o.path.name,
+                            "first_signal": check["first_signal"], "first_time_s": check["first_time_s"],
+                            "max_ratio": check["max_ratio"], "threshold": check["threshold"]})
+            log.warning("%s run at %g km/h: %s", o.spec.label, o.spec.speed_kmh, chatter_summary(check))
+    return {"threshold": CHATTER_THRESHOLD, "passed_runs": passed, "unchecked_runs": unchecked, "flagged_runs": flagged}
+
+
 def run_study(scenario: Scenario, out_dir: str | Path, workers: int | None = None, scheduler: str | None = None,
               duration_s: float | None = None, progress: bool = True) -> dict:
     """Run all training and validation speeds, then OTPA; write ``summary.json`` and figures.
@@ -567,10 +588,13 @@ def run_study(scenario: Scenario, out_dir: str | Path, workers: int | None = Non
     validate = [r for (label, _), r in zip(speeds, results) if label == "validate"]
     summary = {"scenario": scenario.name, "study_seed": st.seed,
                "runs": [{"speed_kmh": o.spec.speed_kmh, "role": o.spec.label, "file": o.path.name, "status": o.status,
-                         "seed": seed, "run_wall_time_s": float(r.attrs["wall_time_s"]) if "wall_time_s" in r.attrs else None}
+                         "seed": seed, "run_wall_time_s": float(r.attrs["wall_time_s"]) if "wall_time_s" in r.attrs else None,
+                         "numerical_chatter_passed": (None if "numerical_chatter_passed" not in r.attrs
+                                                      else bool(r.attrs["numerical_chatter_passed"]))}
                         for o, seed, r in zip(outcomes, seeds, results)],
                "operating_conditions": "each run has its own speed and its own excitation seed (irregularity.seed = "
                                        "run_seed(study.seed, role, speed)); nothing else varies"}
+    summary["numerical_chatter"] = chatter_block(outcomes, results)
     t1 = time.perf_counter()
     summary.update(analyse(train, validate, scenario, out))
     reused = sum(o.status == "cached" for o in outcomes)

@@ -183,15 +183,31 @@ def key_scalars(result: Result) -> dict[str, float]:
     }
 
 
+def chatter_status(result: Result) -> str:
+    """``"passed"``, ``"flagged from <t> s (<signal>)"`` or ``"not checked"``: the run's numerical chatter check
+    (result attribute ``numerical_chatter_json``, docs/model.md "Numerical chatter check")."""
+    from rackfem.simulation.stability import result_chatter
+
+    check = result_chatter(result.attrs)
+    if check is None or not check.get("available", False):
+        return "not checked"
+    if check["passed"]:
+        return "passed"
+    return f"flagged from {check['first_time_s']:.2f} s ({check['first_signal']})"
+
+
 def sweep_table(points: list[SweepPoint], outcomes: list[RunOutcome]) -> list[dict]:
-    """One row per run: speed, swept values, status, file, error and :func:`key_scalars`."""
+    """One row per run: speed, swept values, status, file, error, :func:`key_scalars` and the numerical chatter
+    check (:func:`chatter_status`, ``numerical_chatter``)."""
     rows = []
     for p, o in zip(points, outcomes):
         row: dict = {"speed_kmh": p.speed_kmh, **p.overrides, "status": o.status, "file": o.path.name, "error": o.error}
         if o.status == "failed":
             row.update({name: math.nan for name in SCALAR_UNITS})
         else:
-            row.update(key_scalars(Result.load(o.path)))
+            result = Result.load(o.path)
+            row.update(key_scalars(result))
+            row["numerical_chatter"] = chatter_status(result)
         rows.append(row)
     return rows
 

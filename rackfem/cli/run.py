@@ -11,6 +11,7 @@ def cmd_run(args) -> int:
     from rackfem.campaigns.executor import SimulatedTimeBar
     from rackfem.cli.main import _scenario
     from rackfem.simulation.run import run_two_stage
+    from rackfem.simulation.stability import chatter_summary, result_chatter
 
     scenario = _scenario(args.scenario)
     out = Path(args.out)
@@ -27,6 +28,7 @@ def cmd_run(args) -> int:
     print(f"wrote {out} (stage 1 residual {result.attrs['stage1_load_balance_residual']:.1e}, "
           f"wall {result.attrs['wall_time_s']:.1f} s for {result.attrs['simulated_time_s']:.2f} s simulated)")
     print(rack_safety_line(result.attrs.get("rack_safety_json")))
+    print(chatter_summary(result_chatter(result.attrs)))
     return 0
 
 

@@ -59,8 +59,8 @@ def _validity_notes(comfort: dict) -> list[str]:
 
 
 def summary_lines(summary: dict, out: Path, wall_s: float | None = None) -> list[str]:
-    """The few lines ``rackfem study`` ends with: path shares, synthesis errors, comfort validity,
-    wall time, where the figures are. Missing keys are left out, never an error."""
+    """The few lines ``rackfem study`` ends with: path shares, synthesis errors, comfort validity, runs
+    flagged by the numerical chatter check, wall time, where the figures are. Missing keys are left out, never an error."""
     lines = []
     for tag, v in (summary.get("validation") or {}).items():
         line = f"{tag}: path shares OTPA {_numbers(v.get('otpa_path_shares_percent', []))} %"
@@ -72,6 +72,11 @@ def summary_lines(summary: dict, out: Path, wall_s: float | None = None) -> list
             line += f", {v['third_octave_band_error_db_max_abs_20_500hz']:.1f} dB max in 1/3 octaves"
         lines.append(line)
         lines.extend(f"  comfort: {n}" for n in _validity_notes(v.get("comfort") or {}))
+    chatter = summary.get("numerical_chatter") or {}
+    for f in chatter.get("flagged_runs") or []:
+        lines.append(f"NUMERICAL CHATTER in the {f['role']} run at {f['speed_kmh']:g} km/h: {f['first_signal']} above the limit "
+                     f"from t = {f['first_time_s']:.2f} s (max {f['max_ratio']:.3f} of the static wheel load, limit "
+                     f"{f['threshold']:g}); its forces and safety indices are not valid (try solver.time_step_s = 5e-5)")
     runs = summary.get("runs") or []
     if runs:
         reused = sum(r.get("status") == "cached" for r in runs)

@@ -15,7 +15,7 @@ def cmd_sweep(args) -> int:
     check_sweep_fits(scenario, args.duration)
     rows = run_sweep(scenario, args.out, workers=args.workers, scheduler=args.scheduler, duration_s=args.duration,
                      progress=not args.no_progress)
-    fixed = {"speed_kmh", "status", "file", "error", *SCALAR_UNITS}
+    fixed = {"speed_kmh", "status", "file", "error", "numerical_chatter", *SCALAR_UNITS}
     axes = [k for k in rows[0] if k not in fixed] if rows else []
     short = {"wheel_load_mean_n": "wheel mean N", "wheel_load_rms_dynamic_n": "wheel rms N", "mesh_force_mean_n": "mesh mean N",
              "mesh_force_rms_dynamic_n": "mesh rms N", "mesh_force_peak_frequency_hz": "mesh peak Hz",
@@ -29,6 +29,10 @@ def cmd_sweep(args) -> int:
     counts = {s: sum(r["status"] == s for r in rows) for s in ("cached", "done", "failed")}
     print(f"{len(rows)} run(s): {counts['cached']} cached, {counts['done']} done, {counts['failed']} failed; "
           f"wrote {Path(args.out) / 'sweep.csv'} and sweep.json")
+    for r in rows:
+        if str(r.get("numerical_chatter", "")).startswith("flagged"):
+            print(f"  NUMERICAL CHATTER at {r['speed_kmh']:g} km/h ({r['file']}): {r['numerical_chatter']}; its forces are not "
+                  f"valid from there on (try solver.time_step_s = 5e-5)")
     failed = [r for r in rows if r["status"] == "failed"]
     for r in failed:
         print(f"  failed at {r['speed_kmh']:g} km/h: {r['error']}")

@@ -335,7 +335,14 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
 
         attrs["rack_entry_json"] = rack_entry_json(entry)
     result = Result(signals=sig, units=units, attrs=attrs)
-    result.attrs["rack_safety_json"] = rack_safety_json(result, scenario)
+    safety = rack_safety_json(result, scenario)
+    if chatter.available and not chatter.passed:  # the indices are computed, but not valid from the flagged time on
+        indices = json.loads(safety)
+        if "notes" in indices:
+            indices["notes"].append(f"numerical chatter from t = {chatter.first_time_s:.2f} s ({chatter.first_signal}): the "
+                                    "wheel forces and these indices are not valid from there on (numerical_chatter_json)")
+            safety = json.dumps(indices, default=float)
+    result.attrs["rack_safety_json"] = safety
     return result
 
 

@@ -179,14 +179,24 @@ def chatter_check(signals: dict[str, np.ndarray], step_s: float, reference_load_
     return out
 
 
-def chatter_summary(check: dict) -> str:
-    """One line for ``rackfem run`` and campaign summaries from the dict of :meth:`ChatterCheck.as_dict`."""
+def chatter_summary(check: dict | None) -> str:
+    """One line for ``rackfem run`` and campaign summaries from the dict of :meth:`ChatterCheck.as_dict`
+    (None: a result file written before the check existed)."""
+    if check is None:
+        return "numerical chatter check: not in this result file"
     if not check.get("available", False):
         return f"numerical chatter check: not done ({check.get('reason', '')})"
-    head = (f"high-frequency force RMS ({check['band_low_hz']:g}-{check['band_high_hz']:g} Hz) max "
-            f"{check['max_ratio']:.3f} of the static wheel load ({check['max_signal']} at {check['max_time_s']:.2f} s), "
-            f"limit {check['threshold']:g}")
+    head = (f"wheel normal force RMS above {check['band_low_hz']:g} Hz max {check['max_ratio']:.4f} of the static wheel load "
+            f"({check['max_signal']} at {check['max_time_s']:.2f} s), limit {check['threshold']:g}")
     if check["passed"]:
         return f"numerical chatter check: passed, {head}"
     return (f"NUMERICAL CHATTER: {check['first_signal']} above the limit from t = {check['first_time_s']:.2f} s; {head}; "
-            f"the forces and safety indices of this run are not valid; {CHATTER_CAUSE}")
+            f"the wheel forces and safety indices of this run are not valid from there on; {CHATTER_CAUSE}")
+
+
+def result_chatter(attrs: dict) -> dict | None:
+    """The check stored with a result (attribute ``numerical_chatter_json``), None if the file has none."""
+    import json
+
+    raw = attrs.get("numerical_chatter_json")
+    return None if raw is None else json.loads(str(raw))
