@@ -102,6 +102,35 @@ def test_summary_lines_of_a_full_and_an_empty_summary(tmp_path: Path) -> None:
     assert odd[0].startswith("20kmh")
 
 
+def test_flagged_chatter_runs_in_the_study_summary_and_the_sweep_table(tmp_path: Path, caplog) -> None:
+    """A run flagged by the numerical chatter check is a line of the study's summary, an entry of its
+    ``numerical_chatter`` block (and a warning) and a ``flagged ...`` cell of the sweep table; a run without
+    the check (an older file) is counted, not flagged."""
+    import json
+    from types import SimpleNamespace
+
+    from rackfem.campaigns.otpa_study import chatter_block
+    from rackfem.campaigns.sweep import chatter_status
+    from rackfem.results.file import Result
+
+    flagged = {"available": True, "passed": False, "threshold": 0.02, "band_low_hz": 1500.0, "band_high_hz": 5000.0,
+               "max_ratio": 0.6, "max_signal": "wheel_2_normal_force", "max_time_s": 8.15,
+               "first_signal": "wheel_3_normal_force", "first_time_s": 5.55}
+    passed = {**flagged, "passed": True, "max_ratio": 0.001, "first_signal": None, "first_time_s": None}
+    results = [Result(signals={}, attrs={"numerical_chatter_json": json.dumps(flagged)}),
+               Result(signals={}, attrs={"numerical_chatter_json": json.dumps(passed)}), Result(signals={}, attrs={})]
+    outcomes = [SimpleNamespace(spec=SimpleNamespace(speed_kmh=v, label="train"), path=tmp_path / f"r{v:g}.h5")
+                for v in (30.0, 20.0, 15.0)]
+    with caplog.at_level("WARNING"):
+        block = chatter_block(outcomes, results)
+    assert block["passed_runs"] == 1 and block["unchecked_runs"] == 1 and len(block["flagged_runs"]) == 1
+    assert block["flagged_runs"][0]["first_signal"] == "wheel_3_normal_force"
+    assert any("NUMERICAL CHATTER" in r.getMessage() and "5e-5" in r.getMessage() for r in caplog.records)
+    text = "\n".join(summary_lines({"numerical_chatter": block}, tmp_path))
+    assert "NUMERICAL CHATTER in the train run at 30 km/h: wheel_3_normal_force above the limit from t = 5.55 s" in text
+    assert [chatter_status(r) for r in results] == ["flagged from 5.55 s (wheel_3_normal_force)", "passed", "not checked"]
+
+
 @pytest.mark.parametrize("out, expected", [(None, "/data/run/r20_plots"), ("figs", "figs")])
 def test_plot_writes_beside_the_result_file(out, expected) -> None:
     """``rackfem plot /data/run/r20.h5`` writes into /data/run/r20_plots/, not the current folder."""

@@ -161,6 +161,26 @@ def test_result_file_round_trip(run20, tmp_path):
     assert not list(tmp_path.glob(".*tmp"))
 
 
+def test_short_runs_pass_the_chatter_check(run20, run30, tmp_path):
+    """The numerical chatter check (docs/model.md, "Numerical chatter check") on the smooth straight track:
+    every wheel's band RMS far below the 0.02 Q0 limit (the excited track measured at most 0.001 Q0), the
+    mesh force reported, the outcome kept through the result file."""
+    import json
+
+    from rackfem.results.file import Result
+    from rackfem.simulation.stability import CHATTER_THRESHOLD
+
+    for r in (run20, run30):
+        check = json.loads(r.attrs["numerical_chatter_json"])
+        assert r.attrs["numerical_chatter_passed"] is True and check["available"] and check["passed"]
+        assert len(check["per_signal"]) == 8 and "pinion_mesh_force" in check["monitored"]
+        assert check["max_ratio"] < 0.1 * CHATTER_THRESHOLD
+        assert check["band_high_hz"] == pytest.approx(5000.0)  # the Nyquist frequency of the 1e-4 s step
+    back = Result.load(run20.save(tmp_path / "r.h5"))
+    assert back.attrs["numerical_chatter_json"] == run20.attrs["numerical_chatter_json"]
+    assert bool(back.attrs["numerical_chatter_passed"]) is True
+
+
 def test_diverging_run_reports_causes_and_leaves_no_file(tmp_path):
     """A step size far too large for the contact stiffness: exit code 1, a message saying the solver
     diverged (here: stage 1 does not settle, the wheels lose their load) and naming the likely

@@ -114,3 +114,44 @@ def test_a_step_rate_without_the_band_or_a_short_record_is_not_checked():
     short = chatter_check({"wheel_1_normal_force": np.zeros(500)}, H_S, Q0_N)  # 0.05 s < one window
     assert not short.available and short.passed and "window" in short.reason
     assert "not done" in chatter_summary(short.as_dict())
+
+
+#: curve_entry (R = 60 m through the 35 m transition, flange contact) started 24 m further up the line
+#: (study.start_position_m 8 -> 32 m): the front bogie reaches the curve 2.9 s sooner. Measured at h = 1e-4 s:
+#: wheel 3 above the limit from 2.7 s, 0.41-0.59 from 3.3 s on (the full scenario: from 5.55 s); at h = 5e-5 s
+#: at most 0.0012 (the first window, the start of the running stage). 2.5 s after the 1 s run-in.
+CURVE_ENTRY_SHIFT = {"study": {"start_position_m": 32.0}}
+
+
+@pytest.fixture(scope="module")
+def curve_entry_pair():
+    from pathlib import Path
+
+    from rackfem.scenario import apply_overrides, load_scenario
+    from rackfem.simulation.run import run_two_stage
+
+    base = load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "curve_entry.toml")
+
+    def run(h_s: float):
+        sc = apply_overrides(base, {**CURVE_ENTRY_SHIFT, "solver": {"time_step_s": h_s}}, "test")
+        return run_two_stage(sc, 30.0 / 3.6, 2.5)
+
+    return run(1e-4), run(5e-5)
+
+
+@pytest.mark.slow
+def test_curve_entry_chatter_is_flagged_at_1e4_and_not_at_5e5(curve_entry_pair, caplog):
+    """The unstable curve entry at h = 1e-4 s is flagged (the result still written, with the flag, a warning
+    and a note in the rack safety indices); the same run at h = 5e-5 s passes with a 16 x margin."""
+    import json
+
+    coarse, fine = curve_entry_pair
+    bad = json.loads(coarse.attrs["numerical_chatter_json"])
+    good = json.loads(fine.attrs["numerical_chatter_json"])
+    assert coarse.attrs["numerical_chatter_passed"] is False and bad["available"]
+    assert bad["first_signal"] in ("wheel_2_normal_force", "wheel_3_normal_force")
+    assert 2.0 < bad["first_time_s"] < 3.3  # measured 2.7 s
+    assert bad["max_ratio"] > 10 * CHATTER_THRESHOLD  # measured 0.5
+    assert any("numerical chatter" in n for n in json.loads(coarse.attrs["rack_safety_json"])["notes"])
+    assert fine.attrs["numerical_chatter_passed"] is True and good["band_high_hz"] == pytest.approx(10_000.0)
+    assert good["max_ratio"] < 0.1 * CHATTER_THRESHOLD  # measured 0.0012
