@@ -165,7 +165,7 @@ def chatter_check(signals: dict[str, np.ndarray], step_s: float, reference_load_
         ratio = rms / reference_load_n
         k = int(np.argmax(ratio))
         out.per_signal[name] = float(ratio[k])
-        if ratio[k] > out.max_ratio:
+        if out.max_signal is None or ratio[k] > out.max_ratio:
             out.max_ratio, out.max_signal, out.max_time_s = float(ratio[k]), name, float(t0_s + centres[k])
         above = np.flatnonzero(ratio > threshold)
         if len(above) and (first is None or centres[above[0]] < first[1]):

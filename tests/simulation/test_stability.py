@@ -103,7 +103,8 @@ def test_monitored_signals_are_reported_not_checked():
     t = _time(1.0)
     mesh = Q0_N * (1.0 + 0.1 * np.sin(2 * math.pi * 2000.0 * t))
     check = chatter_check({"wheel_1_normal_force": np.full(len(t), Q0_N)}, H_S, Q0_N, monitored={"pinion_mesh_force": mesh})
-    assert check.passed
+    assert check.passed and check.max_signal == "wheel_1_normal_force" and check.max_ratio < 1e-9
+    assert "passed" in chatter_summary(check.as_dict())
     assert check.monitored["pinion_mesh_force"] == pytest.approx(0.1 / math.sqrt(2) * _butterworth_power_gain(2000.0), rel=0.02)
     assert "pinion_mesh_force" not in check.per_signal
 
