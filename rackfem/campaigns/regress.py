@@ -483,11 +483,25 @@ def compute_cases(cases: list[RegressionCase], workers: int | None = None, progr
         failed = [f"{o.spec.label}: {o.error}" for o in outcomes if o.status == "failed"]
         if failed:
             raise RuntimeError("regression run(s) failed: " + "; ".join(failed))
-        values = {c.name: case_quantities(c, Result.load(o.path)) for c, o in zip(cases, outcomes)}
+        values = {}
+        for c, o in zip(cases, outcomes):
+            result = Result.load(o.path)
+            values[c.name] = case_quantities(c, result)
+            _warn_if_chattering(c.name, result)
     for c in cases:
         if c.kind == "steady":
             values[c.name].update(vehicle_eigenfrequencies(c.scenario()))
     return values
+
+
+def _warn_if_chattering(case: str, result) -> None:
+    """Log a warning when the case's run is flagged by the numerical chatter check (docs/model.md,
+    "Numerical chatter check"): its quantities are compared all the same, but are not valid."""
+    from rackfem.simulation.stability import chatter_summary, result_chatter
+
+    check = result_chatter(result.attrs)
+    if check is not None and check.get("available") and not check["passed"]:
+        log.warning("regression case %s: %s", case, chatter_summary(check))
 
 
 @dataclasses.dataclass(frozen=True)

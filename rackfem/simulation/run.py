@@ -349,7 +349,8 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
 def numerical_chatter(rec: Recorder, scenario: Scenario):
     """The numerical chatter check (:func:`rackfem.simulation.stability.chatter_check`) of the running stage:
     every wheel normal force at the step rate against the static wheel load M g cos(theta) / n_wheels (the
-    pinion mesh forces reported alongside, not checked); a flagged run is logged as a warning naming the signal, the time and the cause."""
+    pinion mesh forces reported alongside, not checked); a flagged run is logged as a warning naming the
+    signal, the time and the cause."""
     from rackfem.simulation import stability
 
     rows = rec.rows

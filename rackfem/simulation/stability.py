@@ -112,7 +112,8 @@ def band_rms_windows(x: np.ndarray, step_rate_hz: float, band_low_hz: float = CH
     if n < 2 or len(x) < n:
         return np.zeros(0), np.zeros(0)
     if not band_low_hz < 0.45 * step_rate_hz:
-        raise ValueError(f"the band from {band_low_hz:g} Hz needs a step rate above {band_low_hz / 0.45:.0f} Hz, got {step_rate_hz:g} Hz")
+        raise ValueError(f"the band from {band_low_hz:g} Hz needs a step rate above {band_low_hz / 0.45:.0f} Hz, "
+                         f"got {step_rate_hz:g} Hz")
     sos = signal.butter(_FILTER_ORDER, band_low_hz, btype="highpass", fs=step_rate_hz, output="sos")
     y = signal.sosfiltfilt(sos, x - x[0])
     hop = max(1, n // 2)
