@@ -2,10 +2,10 @@
 
 Threshold reasoning (docs/model.md, "Numerical chatter check"): the checked ratio is the RMS of a
 wheel normal force above 1.5 kHz over 0.1 s windows, divided by the static wheel load Q0. Measured
-at h = 1e-4 s the healthy runs (excited straight track at 20 and 30 km/h, flexible wheelsets,
-tightest curve, braking, rack entry, gradient transition, curve entry before its instability) stay
-at or below 0.0018; the unstable curve entry saturates at 0.55-0.61. The limit 0.02 lies 11 x above
-the first and 27 x below the second. The synthetic signals below reproduce the two situations with
+at h = 1e-4 s the healthy runs (excited straight track at 20, 30 and 35 km/h, flexible wheelsets,
+tightest curve, braking, rack entry, gradient transition, curve entry before its instability and at
+h = 5e-5 s) stay at or below 0.0025 (the first window of a run); the unstable curve entry saturates
+at 0.55-0.61. The limit 0.02 lies 8 x above the first and 28 x below the second. The synthetic signals below reproduce the two situations with
 the same ratios, and the filter's response is checked against its analytic value.
 """
 
