@@ -389,7 +389,8 @@ class SolverParameters:
                                      "own equilibrium; 500 steps at h = 1e-4 s)", **POS)
     contact_predictor: str = param("half_step", "", "docs/performance.md, 'Contact predictor': the staggered contact and mesh "
                                    "forces of a step at delta + (h/2) delta_dot ('half_step'); 'taylor' predicts the mesh "
-                                   "side (pinion, spin, rack bars, pinion modes) to the end of the step, "
+                                   "side (pinion, spin, rack bars, pinion modes) to the end of the step (flagged by the numerical chatter check "
+                                   "on the default run: not for results), "
                                    "q + h q_dot + (h^2/2) q_ddot; 'mesh_full_step': the mesh law at delta + h delta_dot",
                                    choices=("half_step", "taylor", "mesh_full_step"))
 

@@ -36,8 +36,9 @@ CHATTER_THRESHOLD = 0.02
 #: order of the Butterworth high-pass
 _FILTER_ORDER = 4
 
-CHATTER_CAUSE = ("likely cause: the staggered contact coupling is unstable at this time step against the contact or "
-                 "flange stiffness; try solver.time_step_s = 5e-5")
+CHATTER_CAUSE = ("likely cause: the contact coupling (solver.coupling, solver.contact_predictor) is unstable at this "
+                 "time step against the contact or flange stiffness; try solver.time_step_s = 5e-5 with the default "
+                 "staggered coupling and half-step predictor")
 
 
 @dataclass
