@@ -351,6 +351,7 @@ def numerical_chatter(rec: Recorder, scenario: Scenario):
     every wheel normal force at the step rate against the static wheel load M g cos(theta) / n_wheels (the
     pinion mesh forces reported alongside, not checked); a flagged run is logged as a warning naming the
     signal, the time and the cause."""
+    from rackfem.analysis.rack_safety import nominal_static_wheel_load_n
     from rackfem.simulation import stability
 
     rows = rec.rows
@@ -358,7 +359,7 @@ def numerical_chatter(rec: Recorder, scenario: Scenario):
     def columns(quantity: str) -> dict[str, np.ndarray]:
         return {s.name: rows[:, rec.names.index(s.name)] for s in rec.registry if s.quantity == quantity}
 
-    q0 = scenario.vehicle.total_mass_kg * GRAVITY_M_PER_S2 * math.cos(scenario.track.gradient_rad) / rec.topology.n_wheels
+    q0 = nominal_static_wheel_load_n(scenario, rec.topology.n_wheels)
     t0 = float(rows[0, 0]) if len(rows) else 0.0
     check = stability.chatter_check(columns("wheel_normal_force"), scenario.solver.time_step_s, q0, t0_s=t0,
                                     monitored=columns("pinion_mesh_force"))
