@@ -273,6 +273,7 @@ def run_two_stage(scenario: Scenario, speed_m_per_s: float, duration_s: float | 
         _solve(system, scenario, t1, t1 + run_in)
     pitch_rate = rec.max_abs_recent("carbody_pitch_rate", window, sol.time_step_s) if run_in > 0 else 0.0
     while pitch_rate > threshold and run_in + RUN_IN_STEP_S <= run_in_cap + 1e-9 and entry is None:  # the entry: run-in fixed
+        t_total[0] = t1 + run_in + RUN_IN_STEP_S + duration  # the progress total grows with the run-in
         _solve(system, scenario, t1 + run_in, t1 + run_in + RUN_IN_STEP_S)
         run_in += RUN_IN_STEP_S
         window = RUN_IN_WINDOW_S
