@@ -156,3 +156,50 @@ def test_curve_entry_chatter_is_flagged_at_1e4_and_not_at_5e5(curve_entry_pair, 
     assert any("numerical chatter" in n for n in json.loads(coarse.attrs["rack_safety_json"])["notes"])
     assert fine.attrs["numerical_chatter_passed"] is True and good["band_high_hz"] == pytest.approx(10_000.0)
     assert good["max_ratio"] < 0.1 * CHATTER_THRESHOLD  # measured 0.0012
+
+
+@pytest.mark.slow
+def test_curve_entry_converged_at_5e5_against_2_5e5(curve_entry_pair):
+    """The step the curve entry runs at (5e-5 s, scenarios/curve_entry.toml) against half of it, on the same
+    shortened entry (flange contact on both wheelsets of the front bogie). Measured: the Y/Q 2 m and dQ/Q
+    (against the static load) maxima of every wheel within 1.6e-4, the wheelsets' lateral positions over the
+    last 0.5 s within 0.3 um, the mean mesh force within 0.2 N, the climb-out minimum 2.897 / 2.920 (0.8 %).
+    Tolerances: the indices to 0.01 (the two decimals they are judged by against Nadal's 1.20 and dQ/Q's
+    0.6), the positions and the mean mesh force to 0.5 % (the criterion of the time-step table for mean
+    loads), the climb-out minimum to 2 % (a single-sample peak of the mesh force, whose content above
+    500 Hz converges more slowly: docs/performance.md)."""
+    import json
+    from pathlib import Path
+
+    from rackfem.analysis import rack_safety as rs
+    from rackfem.scenario import apply_overrides, load_scenario
+    from rackfem.simulation.run import run_two_stage
+
+    base = load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "curve_entry.toml")
+    sc = apply_overrides(base, {**CURVE_ENTRY_SHIFT, "solver": {"time_step_s": 2.5e-5}}, "test")
+    half = run_two_stage(sc, 30.0 / 3.6, 2.5)
+    _, fine = curve_entry_pair
+
+    def indices(res):
+        t = np.asarray(res.time)
+        keep = t >= res.attrs["run_in_s"] - 1e-12
+        fs = float(res.sample_rate_hz)
+        q = np.column_stack([np.asarray(res[f"wheel_{k}_normal_force"])[keep] for k in range(1, 9)])
+        y = np.column_stack([np.asarray(res[f"wheel_{k}_lateral_force"])[keep] for k in range(1, 9)])
+        v = np.asarray(res["train_speed"])[keep]
+        d = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)])
+        late = t[keep] >= t[-1] - 0.5
+        return {"yq": np.atleast_1d(rs.y_over_q_en14363(y, q, d, fs)["max_abs"]),
+                "dq": rs.dq_over_q(q, fs, static_load_n=np.full(8, rs.nominal_static_wheel_load_n(sc)))["max"],
+                "lat": np.array([np.mean(np.asarray(res[f"wheelset_{n}_lateral_displacement"])[keep][late])
+                                 for n in range(1, 5)]),
+                "mesh": float(np.mean(np.asarray(res["pinion_mesh_force"])[keep])),
+                "climb": json.loads(res.attrs["rack_safety_json"])["climb_out"]["safety_min"]}
+
+    a, b = indices(fine), indices(half)
+    assert half.attrs["numerical_chatter_passed"] is True
+    np.testing.assert_allclose(a["yq"], b["yq"], rtol=0, atol=0.01)
+    np.testing.assert_allclose(a["dq"], b["dq"], rtol=0, atol=0.01)
+    np.testing.assert_allclose(a["lat"], b["lat"], rtol=0.005)
+    assert a["mesh"] == pytest.approx(b["mesh"], rel=0.005)
+    assert a["climb"] == pytest.approx(b["climb"], rel=0.02)
