@@ -276,7 +276,7 @@ def test_regression_simulations_match_the_references():
 
 #: the cases of the scenario files, one slow test each (`-k curve_entry -m slow` runs one): brake_downhill 3.1 s simulated,
 #: gradient_transition 2.4 s (the two together 75 s of wall in parallel at load 4 on 2 cores), rack_entry 1.9 s,
-#: tightest_curve 2.5 s (25 s of wall alone at load 1.7), curve_entry 6.0 s (32 s of wall alone at load 3.6)
+#: tightest_curve 2.5 s (25 s of wall alone at load 1.7), curve_entry 5.7 s at h = 5e-5 s (51 s of wall alone at load 1.3)
 SCENARIO_CASES = ("brake_downhill", "gradient_transition", "rack_entry", "tightest_curve", "curve_entry")
 
 
