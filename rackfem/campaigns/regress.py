@@ -416,22 +416,16 @@ def curve_quantities(result) -> dict[str, float]:
     }
 
 
-def curve_entry_quantities(result, scenario: Scenario) -> dict[str, float]:
+def curve_entry_quantities(result) -> dict[str, float]:
     """The quantities of a curve-entry case: those of :func:`curve_quantities` and ``dq_over_q_max``.
 
-    ``dq_over_q_max`` is the largest wheel unloading ``(Q_0 - Q) / Q_0`` over the eight wheels
-    against the static wheel load ``Q_0 = M g cos(theta) / 8`` of the whole vehicle
-    (:func:`rackfem.analysis.rack_safety.dq_over_q`, Q low-passed at 20 Hz, the maxima without the
-    filter's end periods; as ``scenarios/curve_entry.py``), over the record after the run-in.
+    ``dq_over_q_max`` is the largest wheel unloading ``(Q_0 - Q) / Q_0`` over the eight wheels against the
+    static wheel load ``Q_0 = M g cos(theta) / 8`` of the whole vehicle, from ``rack_safety_json``
+    (``dq_over_q.max_against_static``, :mod:`rackfem.analysis.rack_safety`: Q low-passed at 20 Hz, the
+    maxima without the filter's end periods, the record after the run-in; as ``scenarios/curve_entry.py``).
     """
-    from rackfem.analysis.rack_safety import dq_over_q, nominal_static_wheel_load_n
-
-    t = np.asarray(result.time, dtype=float)
-    keep = t >= float(result.attrs["run_in_s"]) - 1e-12
-    fs = float(result.sample_rate_hz)
-    q = np.column_stack([np.asarray(result[f"wheel_{k}_normal_force"], dtype=float)[keep] for k in range(1, 9)])
-    q0 = nominal_static_wheel_load_n(scenario, 8)
-    return {**curve_quantities(result), "dq_over_q_max": dq_over_q(q, fs, static_load_n=np.full(8, q0))["max_all"]}
+    safety = json.loads(result.attrs["rack_safety_json"])
+    return {**curve_quantities(result), "dq_over_q_max": float(safety["dq_over_q"]["max_against_static"])}
 
 
 def case_quantities(case: RegressionCase, result) -> dict[str, float]:
@@ -447,7 +441,7 @@ def case_quantities(case: RegressionCase, result) -> dict[str, float]:
     if case.kind == "curve":
         return curve_quantities(result)
     if case.kind == "curve_entry":
-        return curve_entry_quantities(result, case.scenario())
+        return curve_entry_quantities(result)
     return key_scalars(result)
 
 
